@@ -9,8 +9,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-# training/ is a folder of scripts and modules, importable from the tests.
-sys.path.insert(1, str(ROOT / 'training'))
+# The repository root, for the `training` package (as `python -m training.train` sees it).
+sys.path.insert(1, str(ROOT))
 
 # DDS stays on this machine, and this test session gets a domain of its own (inherited by every
 # node process it starts) so that parallel runs do not hear each other. Set before any rclpy use.

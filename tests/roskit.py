@@ -1,7 +1,7 @@
 """Test toolkit for headless ROS 2 tests: node processes, waiting on conditions, clean stops.
 
 Used by every node and graph test of the project:
-- `NodeProcess` (from kcs_sim.processes, shared with the scenario runner): starts
+- `NodeProcess` (from kcs_bringup.processes, shared with the scenario runner): starts
   `ros2 run PKG EXE --ros-args ...` as a process in its own process group, logs its output
   to a file, and stops it with SIGINT, then SIGTERM, then SIGKILL, so that no orphan is left
   behind (a registry kills whatever a failing test left running).
@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from kcs_sim.processes import (NodeProcess, process_group_alive, ros2_command,  # noqa: F401
+from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_command,  # noqa: F401
                                stop_all)
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Tests of `kcs_guidance.compare` on recordings built in the test with known values."""
+"""Tests of `kcs_bringup.compare` on recordings built in the test with known values."""
 from __future__ import annotations
 
 import json
@@ -67,7 +67,7 @@ def runs(tmp_path):
 
 
 def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
-    from kcs_guidance.compare import main
+    from kcs_bringup.compare import main
 
     out = tmp_path / 'report'
     assert main(['--runs', str(runs), '--out', str(out)]) == 0
@@ -129,7 +129,7 @@ def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
 
 
 def test_name_parsing_and_relative_difference():
-    from kcs_guidance.compare import parse_run_name, relative_difference_pct
+    from kcs_bringup.compare import parse_run_name, relative_difference_pct
 
     assert parse_run_name('ellipse_calm_pd') == ('ellipse', 'calm', 'pd')
     assert parse_run_name('quadrant_1_wind_ddpg') == ('quadrant_1', 'wind', 'ddpg')
@@ -140,7 +140,7 @@ def test_name_parsing_and_relative_difference():
 
 def test_cli_refuses_an_empty_runs_folder(tmp_path):
     (tmp_path / 'empty').mkdir()
-    res = subprocess.run([sys.executable, '-m', 'kcs_guidance.compare', '--runs',
+    res = subprocess.run([sys.executable, '-m', 'kcs_bringup.compare', '--runs',
                           str(tmp_path / 'empty'), '--out', str(tmp_path / 'report')],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2

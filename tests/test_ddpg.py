@@ -4,9 +4,9 @@ import math
 import pytest
 import torch
 
-from config import ConfigError, config_from_dict, load_config
-from ddpg import DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer
-from train import REPO_ROOT, Trainer
+from training.config import ConfigError, config_from_dict, load_config
+from training.ddpg import DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer
+from training.train import REPO_ROOT, Trainer
 
 
 def _tiny(total=480, seed=0, **over):

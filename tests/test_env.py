@@ -6,7 +6,7 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
-from env import BatchedShipEnv, EnvConfig, ShipWaypointEnv, paper_reward
+from training.env import BatchedShipEnv, EnvConfig, ShipWaypointEnv, paper_reward
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.observation import ObservationSpec, build_observation
 from kcs_drl_agent.policy import Actor

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from evaluate import CASES, evaluate, ratios
+from training.evaluate import CASES, evaluate, ratios
 from kcs_guidance.controllers import PDILOSController
-from tune_pd import score, tune
-from validation import random_paths
+from training.tune_pd import score, tune
+from training.validation import random_paths
 
 
 def test_random_paths_are_seeded_and_in_range():

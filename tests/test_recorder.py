@@ -1,4 +1,4 @@
-"""Tests of `ros2 run kcs_sim recorder` and the bag timestamp rule (headless)."""
+"""Tests of `ros2 run kcs_recording recorder` and the bag timestamp rule (headless)."""
 from __future__ import annotations
 
 import math
@@ -18,7 +18,7 @@ def test_cdr_time_reads_the_leading_stamp():
     from rosgraph_msgs.msg import Clock
 
     from kcs_interfaces.msg import ShipState
-    from kcs_sim.bag_io import cdr_time_ns
+    from kcs_recording.bag_io import cdr_time_ns
 
     state = ShipState()
     state.header.stamp.sec, state.header.stamp.nanosec = 12, 345
@@ -31,7 +31,7 @@ def test_cdr_time_reads_the_leading_stamp():
 
 
 def test_log_clock_is_sim_time_and_survives_a_reset():
-    from kcs_sim.bag_io import LogClock
+    from kcs_recording.bag_io import LogClock
 
     log = LogClock()
     assert log.stamp_ns(None) == 0                 # before any time: 0
@@ -151,7 +151,7 @@ def test_short_run_is_recorded_completely_with_schemas(node_process, ros_node, t
     n_steps = 40
     rudder = math.radians(10.0)
     ctrl = GatedController(ros_node, rudder, last_step=n_steps)
-    rec = node_process('kcs_sim', 'recorder', params={'output': str(bag)})
+    rec = node_process('kcs_recording', 'recorder', params={'output': str(bag)})
     sim = node_process('kcs_sim', 'simulator', params={'command_timeout_s': 600.0})
     ex = ros_node.executor_
     assert recorder_listens(ros_node, ['/kcs/state', '/clock', '/kcs/odom']), rec.output()
@@ -225,7 +225,7 @@ def test_interrupted_recording_is_readable(node_process, ros_node, tmp_path, sig
     pub_clock = ros_node.create_publisher(Clock, m.TOPIC_CLOCK, deep)
     pub_wind = ros_node.create_publisher(Wind, m.TOPIC_WIND, QOS_STREAM)
     bag = tmp_path / 'bag'
-    rec = node_process('kcs_sim', 'recorder',
+    rec = node_process('kcs_recording', 'recorder',
                        params={'output': str(bag), 'topics': ['/kcs/state', '/kcs/path',
                                                               '/clock']})
     ex = ros_node.executor_
@@ -264,7 +264,7 @@ def test_interrupted_recording_is_readable(node_process, ros_node, tmp_path, sig
 def test_existing_destination_is_refused(node_process, tmp_path):
     bag = tmp_path / 'exists'
     bag.mkdir()
-    rec = node_process('kcs_sim', 'recorder', params={'output': str(bag)})
+    rec = node_process('kcs_recording', 'recorder', params={'output': str(bag)})
     assert rec.wait_exit(30) == 2
     assert str(bag) in rec.output() and 'exists' in rec.output()
 
@@ -273,9 +273,9 @@ def test_unwritable_destination_is_refused(node_process, tmp_path):
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a folder')
     bag = blocker / 'bag'
-    rec = node_process('kcs_sim', 'recorder', params={'output': str(bag)})
+    rec = node_process('kcs_recording', 'recorder', params={'output': str(bag)})
     assert rec.wait_exit(30) == 2
     assert str(bag) in rec.output() and 'cannot be written' in rec.output()
-    missing = node_process('kcs_sim', 'recorder', name='recorder_no_output')
+    missing = node_process('kcs_recording', 'recorder', name='recorder_no_output')
     assert missing.wait_exit(30) == 2
     assert "invalid parameter 'output'" in missing.output()

@@ -1,4 +1,4 @@
-"""Tests of `ros2 run kcs_sim replay` and of the bag checks of bag_io (headless)."""
+"""Tests of `ros2 run kcs_recording replay` and of the bag checks of bag_io (headless)."""
 from __future__ import annotations
 
 import shutil
@@ -28,7 +28,7 @@ def write_bag(path: Path, items, latched=('/kcs/path',)) -> Path:
                                     QosReliability, QosTime)
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from kcs_sim.bag_io import project_typestore
+    from kcs_recording.bag_io import project_typestore
 
     store = project_typestore()
     conns = {}
@@ -96,7 +96,7 @@ def test_replay_keeps_order_and_spacing(node_process, ros_node, tmp_path):
     bag, times = state_bag(tmp_path / 'bag')
     listener = Listener(ros_node)
     rate = 10.0
-    rep = node_process('kcs_sim', 'replay', params={'bag': str(bag), 'rate': rate,
+    rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': rate,
                                                     **START})
     ex = ros_node.executor_
     n = len(times)
@@ -130,7 +130,7 @@ def test_replay_loops_and_latches_the_path(node_process, ros_node, tmp_path):
 
     bag, times = state_bag(tmp_path / 'bag')
     listener = Listener(ros_node)
-    rep = node_process('kcs_sim', 'replay', params={'bag': str(bag), 'rate': 100.0,
+    rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': 100.0,
                                                     'loop': True, 'publish_clock': False,
                                                     **START})
     ex = ros_node.executor_
@@ -163,7 +163,7 @@ def _truncate(bag: Path, dest: Path) -> Path:
 
 
 def test_open_bag_names_the_file_of_every_bad_recording(good_bag, tmp_path):
-    from kcs_sim.bag_io import BagError, open_bag, read_run
+    from kcs_recording.bag_io import BagError, open_bag, read_run
 
     info = open_bag(good_bag)
     assert info.topic_counts == {'/kcs/path': 1, '/clock': 13, '/kcs/state': 13}
@@ -209,8 +209,8 @@ def test_open_bag_names_the_file_of_every_bad_recording(good_bag, tmp_path):
 
 def test_replay_refuses_missing_and_truncated_bags(node_process, good_bag, tmp_path):
     mcap = _truncate(good_bag, tmp_path / 'cut')
-    cut = node_process('kcs_sim', 'replay', params={'bag': str(tmp_path / 'cut')})
-    missing = node_process('kcs_sim', 'replay', params={'bag': str(tmp_path / 'nothing')},
+    cut = node_process('kcs_recording', 'replay', params={'bag': str(tmp_path / 'cut')})
+    missing = node_process('kcs_recording', 'replay', params={'bag': str(tmp_path / 'nothing')},
                            name='replay_missing')
     assert cut.wait_exit(30) == 2
     assert str(mcap) in cut.output() and 'truncated' in cut.output()
@@ -223,8 +223,8 @@ def test_recorded_run_replays_into_an_identical_recording(node_process, ros_node
     from test_recorder import _read_all, recorder_has, recorder_listens
 
     bag, times = state_bag(tmp_path / 'first')
-    rec = node_process('kcs_sim', 'recorder', params={'output': str(tmp_path / 'second')})
-    rep = node_process('kcs_sim', 'replay', params={'bag': str(bag), 'rate': 50.0, **START})
+    rec = node_process('kcs_recording', 'recorder', params={'output': str(tmp_path / 'second')})
+    rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': 50.0, **START})
     assert recorder_listens(ros_node, ['/kcs/state', '/clock', '/kcs/path']), rec.output()
     last_ns = int(round(times[-1] * 1e9))
     assert recorder_has(ros_node, '/kcs/state', last_ns, 30), rep.output() + rec.output()

@@ -1,6 +1,6 @@
 """Training speed: our DDPG trainer vs Stable-Baselines3's DDPG, same MDP and config.
 
-    python training/bench_train.py [--config training/configs/ddpg_paper.yaml]
+    python -m training.bench_train [--config training/configs/ddpg_paper.yaml]
         [--steps 30000] [--json] [--sb3-stock]
 
 Both train for ``--steps`` environment transitions from scratch on the same MDP
@@ -20,6 +20,11 @@ Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.
 
 from __future__ import annotations
 
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.bench_train", file=sys.stderr)
+    sys.exit(2)
+
 import argparse
 import json
 import sys
@@ -31,9 +36,9 @@ from typing import Optional
 import numpy as np
 import torch
 
-from config import load_config
-from env import ShipWaypointEnv
-from train import REPO_ROOT, Trainer
+from training.config import load_config
+from training.env import ShipWaypointEnv
+from training.train import REPO_ROOT, Trainer
 
 
 def bench_ours(cfg, steps: int) -> float:

@@ -16,8 +16,8 @@ from typing import Any
 
 import yaml
 
-from ddpg import DDPGConfig
-from env import EnvConfig
+from training.ddpg import DDPGConfig
+from training.env import EnvConfig
 
 
 class ConfigError(ValueError):

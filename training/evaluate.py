@@ -1,6 +1,6 @@
 """Evaluate PD-ILOS ("pd"), tuned PD-ILOS ("pd_tuned") and DDPG ("ddpg") on the paper's cases.
 
-    python training/evaluate.py [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
+    python -m training.evaluate [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
         [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich]] [--write-metadata]
         [--rich-policy PATH] [--test-paths 20]
 
@@ -21,6 +21,11 @@ their sha256 are untouched.
 
 from __future__ import annotations
 
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.evaluate", file=sys.stderr)
+    sys.exit(2)
+
 import argparse
 import json
 import math
@@ -35,7 +40,7 @@ from kcs_drl_agent.controller import DDPGController, default_policy_path
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import load_scenario
 from kcs_guidance.runner import run_closed_loop
-from validation import mdp_success_rate, random_paths, run_paths
+from training.validation import mdp_success_rate, random_paths, run_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PD_TUNED = REPO_ROOT / "training" / "configs" / "pd_tuned.yaml"
@@ -56,7 +61,7 @@ def load_pd_tuned(path: str | Path) -> PDILOSConfig:
         return PDILOSConfig(**data["pd_ilos"])
     except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
         raise SystemExit(f"{p}: cannot read the tuned PD-ILOS config ({exc}); run "
-                         "training/tune_pd.py first") from exc
+                         "python -m training.tune_pd first") from exc
 
 
 def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[str],
@@ -119,7 +124,7 @@ def evaluate(policy: Optional[str] = None, pd_tuned: Optional[str] = None,
         else:
             out["random_waypoints_rich"] = entry
     if test_paths > 0:
-        from config import ValidationConfig
+        from training.config import ValidationConfig
         v = ValidationConfig()
         scen = random_paths(TEST_PATHS_SEED, test_paths, v.n_waypoints, v.segment_min_L,
                             v.segment_max_L, v.max_turn_deg, prefix="test")
@@ -137,7 +142,7 @@ def single_waypoint_success(ctrl: DDPGController, episodes: int) -> dict[str, fl
     """Success rate of a DDPG actor on the paper's MDP (one random waypoint, 160 steps)."""
     import dataclasses
 
-    from config import config_from_dict
+    from training.config import config_from_dict
     env_cfg = config_from_dict(ctrl.metadata.get("config", {})).env
     env_cfg = dataclasses.replace(env_cfg, episode_waypoints=1, max_steps=160,
                                   cross_track_penalty=0.0, distance_reward_to="waypoint")
@@ -206,7 +211,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         meta_path = Path(result["policy"]).with_suffix(".json")
         meta = json.loads(meta_path.read_text())
         meta["evaluation"] = {
-            "command": "python training/evaluate.py --write-metadata",
+            "command": "python -m training.evaluate --write-metadata",
             "cases": [c for c in result["cases"] if c["controller"] == "ddpg"],
             "random_waypoints": result["random_waypoints"], "ratios": result["ratios"],
             "test_paths": result.get("test_paths"),

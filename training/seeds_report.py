@@ -1,6 +1,6 @@
 """Check the issue's targets for the selected policy of several training runs (e.g. 3 seeds).
 
-    python training/seeds_report.py training/runs/ddpg_paper_s0 training/runs/ddpg_paper_s1 \
+    python -m training.seeds_report training/runs/ddpg_paper_s0 training/runs/ddpg_paper_s1 \
         training/runs/ddpg_paper_s2 [--json]
 
 For each run folder: the run's summary (wall time, selected step), then ``evaluate.py``'s
@@ -12,13 +12,18 @@ in calm and <= 0.925 x in wind.
 
 from __future__ import annotations
 
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.seeds_report", file=sys.stderr)
+    sys.exit(2)
+
 import argparse
 import json
 import sys
 from pathlib import Path
 from typing import Any, Optional
 
-from evaluate import evaluate
+from training.evaluate import evaluate
 
 LIMITS = {"calm": 0.92, "wind": 0.925}
 

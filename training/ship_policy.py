@@ -1,15 +1,20 @@
 """Copy a run's selected policy into the agent package as the shipped weights.
 
-    python training/ship_policy.py --run-dir training/runs/ddpg_paper_s0 [--which best]
+    python -m training.ship_policy --run-dir training/runs/ddpg_paper_s0 [--which best]
         [--name ddpg_paper]
 
 Copies ``<run-dir>/policy_<which>.safetensors`` and its JSON to
 ``ros2_ws/src/kcs_drl_agent/models/<name>.*`` (the JSON's ``weights_file`` and ``name``
 updated, the weights and their sha256 untouched) and checks that the copy loads. Then run
-``training/evaluate.py --write-metadata`` to store the evaluation figures in the JSON.
+``python -m training.evaluate --write-metadata`` to store the evaluation figures in the JSON.
 """
 
 from __future__ import annotations
+
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.ship_policy", file=sys.stderr)
+    sys.exit(2)
 
 import argparse
 import json

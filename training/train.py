@@ -1,6 +1,6 @@
 """Train the DDPG path-following agent (paper section 4) in-process, no ROS graph.
 
-    python training/train.py --config training/configs/ddpg_paper.yaml [--seed 1]
+    python -m training.train --config training/configs/ddpg_paper.yaml [--seed 1]
         [--run-dir training/runs/<name>_s<seed>] [--resume] [--total-steps N] [--no-progress]
 
 Writes into the run folder: ``config.yaml`` (the resolved config), ``log.csv`` (one row per
@@ -14,6 +14,11 @@ draw from seeded generators). A NaN/inf loss stops the run with a message (exit 
 """
 
 from __future__ import annotations
+
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.train", file=sys.stderr)
+    sys.exit(2)
 
 import argparse
 import csv
@@ -31,12 +36,12 @@ import numpy as np
 import torch
 import yaml
 
-from config import TrainConfig, load_config
-from ddpg import DDPGLearner, NonFiniteLossError
-from env import BatchedShipEnv
+from training.config import TrainConfig, load_config
+from training.ddpg import DDPGLearner, NonFiniteLossError
+from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
-from validation import mdp_success_rate, run_paths, validation_paths
+from training.validation import mdp_success_rate, run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CSV_FIELDS = ("env_steps", "episodes", "return_mean100", "success_rate100", "missed_rate100",

@@ -1,6 +1,6 @@
 """Tune PD-ILOS (gains, lookahead, integral gain, switching radius) on validation paths.
 
-    python training/tune_pd.py [--config training/configs/ddpg_paper.yaml] [--trials 300]
+    python -m training.tune_pd [--config training/configs/ddpg_paper.yaml] [--trials 300]
         [--seed 0] [--rudder-budget-deg X | --policy PATH] [--out training/configs/pd_tuned.yaml]
 
 Seeded random search (the paper's setting is always trial 0) on the validation paths of the
@@ -18,6 +18,11 @@ switch_radius_L U[0.75, 3] (and below the shortest segment). Writes the best con
 
 from __future__ import annotations
 
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.tune_pd", file=sys.stderr)
+    sys.exit(2)
+
 import argparse
 import json
 import math
@@ -31,10 +36,10 @@ import numpy as np
 import torch
 import yaml
 
-from config import load_config
+from training.config import load_config
 from kcs_drl_agent.controller import DDPGController
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
-from validation import run_paths, validation_paths
+from training.validation import run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 RANGES = {"kp": (1.0, 6.0), "kd": (1.0, 12.0), "lookahead_L": (1.0, 4.0),
@@ -95,7 +100,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     out = tune(paths, args.trials, args.seed, budget)
     best = out["best"]
     doc = {
-        "description": "PD-ILOS tuned by training/tune_pd.py (seeded random search on the "
+        "description": "PD-ILOS tuned by python -m training.tune_pd (seeded random search on the "
                        "validation paths of the config, matched rudder effort)",
         "pd_ilos": best["config"],
         "search": {"trials": args.trials, "seed": args.seed, "ranges": RANGES,

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 
-from env import BatchedShipEnv, EnvConfig
+from training.env import BatchedShipEnv, EnvConfig
 from kcs_guidance.paths import Scenario
 from kcs_guidance.runner import run_closed_loop
 

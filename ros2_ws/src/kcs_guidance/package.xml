@@ -3,7 +3,7 @@
 <package format="3">
   <name>kcs_guidance</name>
   <version>0.1.0</version>
-  <description>Paths and scenarios, waypoint manager, ILOS guidance and PD heading control (cores and nodes), metrics and the comparison of recordings.</description>
+  <description>Paths and scenarios, waypoint manager, ILOS guidance and PD heading control (cores and nodes), metrics and the in-process closed-loop runner.</description>
   <maintainer email="maintainers@kcs-autopilot.org">KCS autopilot maintainers</maintainer>
   <license>Apache-2.0</license>
 

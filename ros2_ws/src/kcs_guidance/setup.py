@@ -17,15 +17,15 @@ setup(
     zip_safe=True,
     maintainer='KCS autopilot maintainers',
     maintainer_email='maintainers@kcs-autopilot.org',
-    description='Paths, waypoint manager, ILOS guidance, PD heading control, metrics, comparison.',
+    description='Paths, waypoint manager, ILOS guidance, PD heading control, metrics, in-process runner.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'path = kcs_guidance.path_node:main',
             'ilos = kcs_guidance.ilos_node:main',
             'pd_controller = kcs_guidance.pd_node:main',
-            'run_scenario = kcs_guidance.scenario_runner:main',
-            'compare = kcs_guidance.compare:main',
+            'run_scenario = kcs_sim.moved:run_scenario',
+            'compare = kcs_sim.moved:compare',
         ],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>kcs_sim</name>
   <version>0.1.0</version>
-  <description>KCS 3-DOF MMG manoeuvring model, simulator node, wind disturbance node, MCAP recorder and replay.</description>
+  <description>KCS 3-DOF MMG manoeuvring model, simulator node, wind disturbance node, manoeuvres and benchmark.</description>
   <maintainer email="maintainers@kcs-autopilot.org">KCS autopilot maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='KCS autopilot maintainers',
     maintainer_email='maintainers@kcs-autopilot.org',
-    description='KCS 3-DOF MMG model, simulator and wind nodes, MCAP recorder and replay.',
+    description='KCS 3-DOF MMG model, simulator and wind nodes, manoeuvres and benchmark.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -22,8 +22,8 @@ setup(
             'wind = kcs_sim.wind_node:main',
             'maneuvers = kcs_sim.maneuvers:main',
             'bench = kcs_sim.bench:main',
-            'recorder = kcs_sim.recorder:main',
-            'replay = kcs_sim.replay:main',
+            'recorder = kcs_sim.moved:recorder',
+            'replay = kcs_sim.moved:replay',
         ],
     },
 )

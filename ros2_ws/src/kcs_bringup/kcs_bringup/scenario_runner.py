@@ -1,4 +1,4 @@
-"""`ros2 run kcs_guidance run_scenario`: one scenario, one controller, through the ROS graph.
+"""`ros2 run kcs_bringup run_scenario`: one scenario, one controller, through the ROS graph.
 
 Starts the graph as processes through `ros2 run` (simulator, wind when the scenario has wind,
 path, ILOS + PD or the DDPG agent, recorder), waits until the controller reports the path
@@ -10,7 +10,7 @@ completed, simulated and wall time, real-time factor, any controller swap).
 The same commands work on a full ROS 2 install (the real `ros2 run`) and with the wheels
 (tools/bin/ros2). Example:
 
-    ros2 run kcs_guidance run_scenario --scenario ellipse_calm --controller pd \\
+    ros2 run kcs_bringup run_scenario --scenario ellipse_calm --controller pd \\
         --out runs/ellipse_calm_pd
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ import yaml
 
 from kcs_guidance.paths import ScenarioError, load_scenario
 from kcs_sim import constants as c
-from kcs_sim.processes import NodeProcess
+from kcs_bringup.processes import NodeProcess
 
 CONTROLLERS = ('pd', 'ddpg')
 STATUS_TOPICS = {'pd': '/kcs/guidance', 'ddpg': '/kcs/agent/status'}
@@ -55,7 +55,7 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         'mode': mode, 'speed_up': float(speed_up), 'controller': controller,
         'require_wind': not scenario.is_calm,
     }
-    nodes = [('kcs_sim', 'recorder', {'output': str(out)}),
+    nodes = [('kcs_recording', 'recorder', {'output': str(out)}),
              ('kcs_guidance', 'path', {'scenario': scenario.source
                                        if os.path.isfile(scenario.source) else scenario.name})]
     if not scenario.is_calm:

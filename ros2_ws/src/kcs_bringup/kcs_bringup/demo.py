@@ -1,9 +1,9 @@
 """The main job (`make demo`): PD-ILOS vs DDPG through the ROS 2 graph, recorded and compared.
 
 1. For the ellipse and the eight, calm and wind, for PD-ILOS and DDPG: run the scenario through
-   the graph in lockstep (kcs_guidance.scenario_runner), recorded to MCAP under the run folder.
+   the graph in lockstep (kcs_bringup.scenario_runner), recorded to MCAP under the run folder.
 2. A real-time run (speed-up factor) with the controller swapped from PD to DDPG half way.
-3. The comparison (kcs_guidance.compare) reads only the recordings and writes report.md,
+3. The comparison (kcs_bringup.compare) reads only the recordings and writes report.md,
    summary.json and the figures; its table is printed.
 4. A cross-check: the same cases in process (kcs_guidance.runner + the same controllers); the
    RMS cross-track errors of the recordings must equal them (lockstep is exact).
@@ -18,7 +18,8 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+# Run folders go under the project root (env.sh sets KCS_ROOT), else the working directory.
+ROOT = Path(os.environ.get('KCS_ROOT') or os.getcwd())
 CASES = [('ellipse', 'calm'), ('ellipse', 'wind'), ('eight', 'calm'), ('eight', 'wind')]
 CONTROLLERS = ('pd', 'ddpg')
 
@@ -41,8 +42,8 @@ def main(argv=None) -> int:
     parser.add_argument('--skip-realtime', action='store_true')
     args = parser.parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    from kcs_guidance.compare import main as compare_main
-    from kcs_guidance.scenario_runner import run_scenario
+    from kcs_bringup.compare import main as compare_main
+    from kcs_bringup.scenario_runner import run_scenario
 
     stamp = datetime.now(timezone.utc).strftime('%Y%m%d_%H%M%S')
     out = Path(args.out) if args.out else ROOT / 'runs' / f'demo_{stamp}'

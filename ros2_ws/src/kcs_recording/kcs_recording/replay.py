@@ -1,9 +1,9 @@
-"""`ros2 run kcs_sim replay`: publish a recorded run again, with its original timing.
+"""`ros2 run kcs_recording replay`: publish a recorded run again, with its original timing.
 
-    ros2 run kcs_sim replay --ros-args -p bag:=runs/NAME [-p rate:=1.0] [-p loop:=false]
+    ros2 run kcs_recording replay --ros-args -p bag:=runs/NAME [-p rate:=1.0] [-p loop:=false]
         [-p publish_clock:=true] [-p start_delay_s:=1.0] [-p wait_for_subscribers:=0]
 
-Publishes every topic of a rosbag2 MCAP recording (made by `kcs_sim recorder`) in bag-time
+Publishes every topic of a rosbag2 MCAP recording (made by `kcs_recording recorder`) in bag-time
 order, message k at ``t_wall0 + (stamp_k - stamp_0) / rate`` (bag timestamps, see
 docs/recording.md), the CDR bytes as they were recorded (no deserialisation). /clock comes from
 the bag (`publish_clock:=false` leaves it out; a bag without /clock gets one Clock per new
@@ -26,10 +26,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from kcs_sim import bag_io
+from kcs_recording import bag_io
 from kcs_sim import messages as m
 from kcs_sim.node_utils import ParamSpec, StartupError, declare_parameters, run_node
-from kcs_sim.recorder import HISTORY_DEPTH, HISTORY_TOPICS, LATCHED_TOPICS, msg_class
+from kcs_recording.recorder import HISTORY_DEPTH, HISTORY_TOPICS, LATCHED_TOPICS, msg_class
 
 PARAMS = [
     ParamSpec('bag', '', 'rosbag2 folder to replay, e.g. runs/ellipse_calm_pd', read_only=True,

@@ -1,6 +1,6 @@
-"""`ros2 run kcs_sim recorder`: record the graph's topics into a rosbag2 folder (MCAP storage).
+"""`ros2 run kcs_recording recorder`: record the graph's topics into a rosbag2 folder (MCAP storage).
 
-    ros2 run kcs_sim recorder --ros-args -p output:=runs/NAME [-p "topics:=['/kcs/*','/clock']"]
+    ros2 run kcs_recording recorder --ros-args -p output:=runs/NAME [-p "topics:=['/kcs/*','/clock']"]
 
 Records every topic that `topics` matches (default: every /kcs topic and /clock). The topics
 of the project (messages.py) are subscribed at start, so nothing they publish after the
@@ -45,7 +45,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from kcs_sim import bag_io
+from kcs_recording import bag_io
 from kcs_sim import messages as m
 from kcs_sim.node_utils import ParamSpec, StartupError, declare_parameters, run_node
 

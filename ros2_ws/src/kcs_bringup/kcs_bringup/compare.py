@@ -1,7 +1,7 @@
-"""`ros2 run kcs_guidance compare`: PD-ILOS vs DDPG from recordings only.
+"""`ros2 run kcs_bringup compare`: PD-ILOS vs DDPG from recordings only.
 
-    ros2 run kcs_guidance compare --runs runs/ --out runs/report
-    python -m kcs_guidance.compare --runs runs/ --out runs/report
+    ros2 run kcs_bringup compare --runs runs/ --out runs/report
+    python -m kcs_bringup.compare --runs runs/ --out runs/report
 
 Reads every rosbag2 recording (a folder with metadata.yaml) under ``--runs``, takes its labels
 (path, wind, controller) from a ``run.yaml`` sidecar inside the bag folder or beside it
@@ -38,7 +38,7 @@ import yaml
 
 from kcs_guidance.metrics import REACH_TOLERANCE_L, compute_metrics, path_cross_track_error_L
 from kcs_guidance.paths import polyline_L
-from kcs_sim import bag_io
+from kcs_recording import bag_io
 
 CONTROLLER_LABELS = {'pd': 'PD-ILOS', 'ddpg': 'DDPG'}
 BASELINE, CHALLENGER = 'pd', 'ddpg'

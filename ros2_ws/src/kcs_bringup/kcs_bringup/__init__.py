@@ -1,0 +1,1 @@
+"""Experiments on the graph: node processes, scenario runner, comparison and report, the demo."""
