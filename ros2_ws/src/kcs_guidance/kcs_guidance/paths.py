@@ -31,12 +31,13 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Annotated, Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
-import yaml
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
 from kcs_sim.angles import ssa
+from kcs_sim.config_io import ConfigError, quote, read_yaml_file, validate
 
 QUADRANT_DISTANCE_L = 10.0       #: paper Sec. 5.1: waypoints at (+-10 L, +-10 L)
 ELLIPSE_SEMI_AXIS_NORTH_L = 14.0  #: paper Sec. 5.2, semi-major axis (along x, north)
@@ -47,6 +48,10 @@ EIGHT_POINTS = 23                #: paper's count, the start point included (see
 MIN_SEGMENT_L = 1e-3             #: shortest allowed segment [L] (0.23 m at full scale)
 MAX_START_SPEED_ND = 2.0         #: plausibility bound for a scenario's start surge speed [-]
 MAX_WIND_SPEED_MPS = 60.0        #: plausibility bound for a scenario's wind speed [m/s]
+MAX_SCENARIO_BYTES = 1_000_000   #: largest scenario file read [bytes] (about 40,000 waypoints)
+
+#: A finite float in a scenario file (an integer is taken as a float; a bool or text is not).
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
 PathLike = Union[str, os.PathLike]
 
@@ -55,14 +60,8 @@ class PathError(ValueError):
     """A waypoint array that is not a valid path (shape, non-finite, zero-length segment)."""
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ConfigError):
     """A scenario that cannot be used; the message names the file, the field and the problem."""
-
-    def __init__(self, source: str, field_name: str, problem: str) -> None:
-        self.source = str(source)
-        self.field = field_name
-        self.problem = problem
-        super().__init__(f"{self.source}: field '{field_name}': {problem}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -233,97 +232,123 @@ class Scenario:
         return self.wind_speed_mps == 0.0
 
 
-_TOP_KEYS = {"name": False, "description": False, "path": True, "start": True, "wind": False}
-_START_KEYS = ("x_L", "y_L", "psi_deg", "u_nd")
-_WIND_KEYS = ("speed_mps", "from_deg")
-_GENERATORS = {
-    # name: (function, {parameter: (kind, required)})
-    "quadrant": (quadrant_waypoints, {"quadrant": ("int", True), "distance_L": ("float", False)}),
-    "ellipse": (ellipse_waypoints, {"semi_axis_north_L": ("float", False),
-                                    "semi_axis_east_L": ("float", False),
-                                    "n_points": ("int", False)}),
-    "eight": (eight_waypoints, {"radius_L": ("float", False), "n_points": ("int", False)}),
+class _Strict(BaseModel):
+    """Base of the scenario file's sections: unknown keys refused, no type coercion."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+def _pair(point: Any) -> List[float]:
+    """One waypoint ``[x_L, y_L]``: two finite numbers."""
+    if not isinstance(point, list) or len(point) != 2:
+        raise ValueError(f"must be a pair [x_L, y_L], got {quote(point)}")
+    for v in point:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"must be a pair of numbers [x_L, y_L], got {quote(point)}")
+        if not math.isfinite(v):
+            raise ValueError(f"must be finite, got {quote(point)}")
+    return [float(point[0]), float(point[1])]
+
+
+def _nonempty_points(points: List[Any]) -> List[Any]:
+    if len(points) < 1:
+        raise ValueError("must be a list of at least one [x_L, y_L] pair")
+    return points
+
+
+class _StartSection(_Strict):
+    x_L: FiniteFloat
+    y_L: FiniteFloat
+    psi_deg: FiniteFloat
+    u_nd: FiniteFloat
+
+    @field_validator("u_nd")
+    @classmethod
+    def _ahead(cls, v: float) -> float:
+        if not 0.0 < v <= MAX_START_SPEED_ND:
+            raise ValueError(f"must be in (0, {MAX_START_SPEED_ND:g}] (ahead), got {v!r}")
+        return v
+
+
+class _WindSection(_Strict):
+    speed_mps: FiniteFloat
+    from_deg: FiniteFloat
+
+    @field_validator("speed_mps")
+    @classmethod
+    def _plausible(cls, v: float) -> float:
+        if not 0.0 <= v <= MAX_WIND_SPEED_MPS:
+            raise ValueError(f"must be in [0, {MAX_WIND_SPEED_MPS:g}] m/s, got {v!r}")
+        return v
+
+
+class _ScenarioFile(_Strict):
+    name: Optional[Annotated[str, Field(min_length=1)]] = None
+    description: str = ""
+    path: Dict[str, Any]
+    start: _StartSection
+    wind: Optional[_WindSection] = None
+
+
+class _WaypointList(_Strict):
+    waypoints_L: Annotated[List[Annotated[Any, AfterValidator(_pair)]],
+                           AfterValidator(_nonempty_points)]
+
+
+class _QuadrantArgs(_Strict):
+    generator: str
+    quadrant: int
+    distance_L: Optional[FiniteFloat] = None
+
+
+class _EllipseArgs(_Strict):
+    generator: str
+    semi_axis_north_L: Optional[FiniteFloat] = None
+    semi_axis_east_L: Optional[FiniteFloat] = None
+    n_points: Optional[int] = None
+
+
+class _EightArgs(_Strict):
+    generator: str
+    radius_L: Optional[FiniteFloat] = None
+    n_points: Optional[int] = None
+
+
+_GENERATORS = {  # name: (waypoint function, its arguments in the file)
+    "quadrant": (quadrant_waypoints, _QuadrantArgs),
+    "ellipse": (ellipse_waypoints, _EllipseArgs),
+    "eight": (eight_waypoints, _EightArgs),
 }
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses a key given twice in one mapping (a typical hand-editing slip)."""
-
-
-def _construct_unique_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
-    seen = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark)
-        seen.add(key)
-    return loader.construct_mapping(node)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-                                 _construct_unique_mapping)
-
-
-def _number(src: str, fld: str, value: Any, kind: str = "float") -> Union[int, float]:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(src, fld, f"must be a number, got {value!r}")
-    if kind == "int":
-        if not isinstance(value, int):
-            raise ScenarioError(src, fld, f"must be an integer, got {value!r}")
-        return int(value)
-    if not math.isfinite(value):
-        raise ScenarioError(src, fld, f"must be finite, got {value!r}")
-    return float(value)
-
-
-def _mapping(src: str, fld: str, value: Any, allowed: Sequence[str],
-             required: Sequence[str]) -> Mapping[str, Any]:
-    if not isinstance(value, dict):
-        raise ScenarioError(src, fld or "<top level>",
-                            f"must be a mapping, got {type(value).__name__}")
-    unknown = sorted(str(k) for k in value if k not in allowed)
-    if unknown:
-        raise ScenarioError(src, f"{fld}.{unknown[0]}" if fld else unknown[0],
-                            f"unknown key (allowed: {', '.join(allowed)})")
-    for k in required:
-        if k not in value:
-            raise ScenarioError(src, f"{fld}.{k}" if fld else k, "missing")
-    return value
-
-
-def _parse_path(src: str, raw: Any) -> Tuple[np.ndarray, Optional[str], Dict[str, Any]]:
-    if not isinstance(raw, dict):
-        raise ScenarioError(src, "path", f"must be a mapping, got {type(raw).__name__}")
+def _parse_path(src: str, raw: Dict[str, Any]) -> Tuple[np.ndarray, Optional[str], Dict[str, Any]]:
+    """The ``path`` section: a waypoint list or a generator with its arguments."""
     has_gen, has_wp = "generator" in raw, "waypoints_L" in raw
     if has_gen == has_wp:
         raise ScenarioError(src, "path", "give exactly one of 'generator' or 'waypoints_L'")
     if has_wp:
-        _mapping(src, "path", raw, ("waypoints_L",), ("waypoints_L",))
-        pts = raw["waypoints_L"]
-        if not isinstance(pts, list) or len(pts) < 1:
-            raise ScenarioError(src, "path.waypoints_L",
-                                "must be a list of at least one [x_L, y_L] pair")
-        for i, p in enumerate(pts):
-            fld = f"path.waypoints_L[{i}]"
-            if not isinstance(p, list) or len(p) != 2:
-                raise ScenarioError(src, fld, f"must be a pair [x_L, y_L], got {p!r}")
-            _number(src, fld, p[0])
-            _number(src, fld, p[1])
-        return np.array(pts, dtype=float), None, {}
+        spec = _validate(_WaypointList, raw, src, "path")
+        return np.array(spec.waypoints_L, dtype=float), None, {}
     gen = raw["generator"]
     if gen not in _GENERATORS:
-        raise ScenarioError(src, "path.generator",
-                            f"unknown generator {gen!r} (known: {', '.join(_GENERATORS)})")
-    func, params = _GENERATORS[gen]
-    _mapping(src, "path", raw, ("generator",) + tuple(params),
-             tuple(p for p, (_, req) in params.items() if req))
-    kwargs = {p: _number(src, f"path.{p}", raw[p], params[p][0]) for p in params if p in raw}
+        raise ScenarioError(src, "path.generator", f"unknown generator {quote(gen)} "
+                                                   f"(known: {', '.join(_GENERATORS)})")
+    func, args_model = _GENERATORS[gen]
+    kwargs = _validate(args_model, raw, src, "path").model_dump(exclude_unset=True)
+    kwargs.pop("generator")
     try:
         wp = func(**kwargs)
     except ValueError as exc:
         raise ScenarioError(src, "path", str(exc)) from None
     return wp, gen, kwargs
+
+
+def _validate(model: Any, data: Any, source: str, prefix: str = "") -> Any:
+    """``config_io.validate`` with its ``ConfigError`` raised as a ``ScenarioError``."""
+    try:
+        return validate(model, data, source, prefix)
+    except ConfigError as exc:
+        raise ScenarioError(exc.source, exc.field, exc.problem) from None
 
 
 def scenario_from_dict(data: Any, source: str = "<dict>", default_name: str = "scenario"
@@ -334,40 +359,20 @@ def scenario_from_dict(data: Any, source: str = "<dict>", default_name: str = "s
     missing field, a wrong type, non-finite numbers, an implausible speed, fewer than one
     waypoint, or a zero-length segment (start -> wp_1 included).
     """
-    _mapping(source, "", data, tuple(_TOP_KEYS), tuple(k for k, r in _TOP_KEYS.items() if r))
-    name = data.get("name", default_name)
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(source, "name", f"must be a non-empty string, got {name!r}")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise ScenarioError(source, "description", "must be a string")
-
-    start = _mapping(source, "start", data["start"], _START_KEYS, _START_KEYS)
-    sx, sy, spsi, su = (_number(source, f"start.{k}", start[k]) for k in _START_KEYS)
-    if not 0.0 < su <= MAX_START_SPEED_ND:
-        raise ScenarioError(source, "start.u_nd",
-                            f"must be in (0, {MAX_START_SPEED_ND:g}] (ahead), got {su!r}")
-
-    wind_speed, wind_from = 0.0, 0.0
-    if "wind" in data:
-        wind = _mapping(source, "wind", data["wind"], _WIND_KEYS, _WIND_KEYS)
-        wind_speed = _number(source, "wind.speed_mps", wind["speed_mps"])
-        wind_from = _number(source, "wind.from_deg", wind["from_deg"])
-        if not 0.0 <= wind_speed <= MAX_WIND_SPEED_MPS:
-            raise ScenarioError(source, "wind.speed_mps",
-                                f"must be in [0, {MAX_WIND_SPEED_MPS:g}] m/s, got {wind_speed!r}")
-
-    wp, gen, gen_kwargs = _parse_path(source, data["path"])
-    fld = "path.waypoints_L" if gen is None else "path"
+    spec = _validate(_ScenarioFile, data, source)
+    wp, gen, gen_kwargs = _parse_path(source, spec.path)
+    st = spec.start
     try:
-        wp = validate_waypoints(wp, start_xy_L=(sx, sy))
+        wp = validate_waypoints(wp, start_xy_L=(st.x_L, st.y_L))
     except PathError as exc:
-        raise ScenarioError(source, fld, str(exc)) from None
-    return Scenario(name=name, waypoints_L=wp, start_x_L=sx, start_y_L=sy,
-                    start_psi_rad=float(ssa(math.radians(spsi))), start_u_nd=su,
-                    wind_speed_mps=wind_speed, wind_from_deg=wind_from,
-                    description=description, source=source, path_generator=gen,
-                    extra={"generator_args": gen_kwargs})
+        raise ScenarioError(source, "path.waypoints_L" if gen is None else "path",
+                            str(exc)) from None
+    wind = spec.wind or _WindSection(speed_mps=0.0, from_deg=0.0)
+    return Scenario(name=spec.name or default_name, waypoints_L=wp, start_x_L=st.x_L,
+                    start_y_L=st.y_L, start_psi_rad=float(ssa(math.radians(st.psi_deg))),
+                    start_u_nd=st.u_nd, wind_speed_mps=wind.speed_mps,
+                    wind_from_deg=wind.from_deg, description=spec.description, source=source,
+                    path_generator=gen, extra={"generator_args": gen_kwargs})
 
 
 def scenario_dirs() -> List[Path]:
@@ -411,11 +416,7 @@ def load_scenario(name_or_path: PathLike) -> Scenario:
         path = found[0]
     src = str(path)
     try:
-        raw = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(src, "<file>", f"cannot read: {exc.strerror or exc}") from None
-    try:
-        data = yaml.load(raw, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise ScenarioError(src, "<file>", f"not valid YAML: {exc}") from None
+        data = read_yaml_file(path, MAX_SCENARIO_BYTES)
+    except ConfigError as exc:
+        raise ScenarioError(exc.source, exc.field, exc.problem) from None
     return scenario_from_dict(data, source=src, default_name=path.stem)
