@@ -104,14 +104,10 @@ def main(argv=None) -> int:
 
 def _path_time_estimate_s(scenario: str) -> float:
     """Simulated seconds to sail the planned path at design speed."""
-    import math
-
     from kcs_guidance.paths import load_scenario
     from kcs_sim import constants as c
 
-    poly = load_scenario(scenario).polyline_L
-    length_L = sum(math.dist(a, b) for a, b in zip(poly[:-1], poly[1:]))
-    return length_L * c.TIME_SCALE_S
+    return load_scenario(scenario).length_L * c.TIME_SCALE_S
 
 
 if __name__ == '__main__':

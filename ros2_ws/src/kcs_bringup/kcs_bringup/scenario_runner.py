@@ -16,7 +16,6 @@ The same commands work on a full ROS 2 install (the real `ros2 run`) and with th
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import shutil
 import sys
@@ -216,9 +215,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     out.parent.mkdir(parents=True, exist_ok=True)
     if time_limit_s is None:
         # Generous: the path length at design speed, three times over, plus 10 minutes.
-        poly = scenario.polyline_L
-        length_L = float(sum(math.dist(a, b) for a, b in zip(poly[:-1], poly[1:])))
-        time_limit_s = 3.0 * length_L * c.TIME_SCALE_S + 600.0
+        time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
     swap = swap_to is not None and swap_at_s is not None
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
                         extra_controllers=swap, agent_model=agent_model)

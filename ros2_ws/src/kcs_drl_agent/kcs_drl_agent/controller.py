@@ -28,6 +28,8 @@ from kcs_drl_agent.observation import ObservationSpec, observe
 from kcs_drl_agent.policy import Actor, PolicyLoadError, load_policy
 from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, WaypointManager
 from kcs_sim.model import STATE_SIZE
+from kcs_sim.share import share_file
+from kcs_sim.state import check_state_nd
 
 DEFAULT_POLICY_NAME = "ddpg_paper"
 #: switching radius used when a policy's metadata does not give one [L]
@@ -39,7 +41,7 @@ def default_policy_path() -> Path:
     """The shipped policy's metadata file.
 
     Order: ``$KCS_DDPG_POLICY``; the source tree ``kcs_drl_agent/models/``; an installed
-    ``share/kcs_drl_agent/models/`` under ``$AMENT_PREFIX_PATH``.
+    ``share/kcs_drl_agent/models/`` (the ament index, ``kcs_sim.share``).
     """
     env = os.environ.get("KCS_DDPG_POLICY")
     if env:
@@ -47,11 +49,8 @@ def default_policy_path() -> Path:
     src = _MODELS_DIR / f"{DEFAULT_POLICY_NAME}.json"
     if src.is_file():
         return src
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        p = Path(prefix) / "share" / "kcs_drl_agent" / "models" / f"{DEFAULT_POLICY_NAME}.json"
-        if prefix and p.is_file():
-            return p
-    return src
+    installed = share_file("kcs_drl_agent", "models", f"{DEFAULT_POLICY_NAME}.json")
+    return installed if installed is not None else src
 
 
 class DDPGController:
@@ -110,9 +109,7 @@ class DDPGController:
 
     def reset(self, waypoints_L: np.ndarray, state_nd: np.ndarray) -> None:
         """New path from the ship's position in ``state_nd`` (7,)."""
-        s = np.asarray(state_nd, dtype=float)
-        if s.shape != (STATE_SIZE,):
-            raise ValueError(f"state_nd must have shape ({STATE_SIZE},), got {s.shape}")
+        s = check_state_nd(state_nd)
         self.waypoints.reset(waypoints_L, (float(s[3]), float(s[4])))
         self.last_reason = ""
         self.last_observation = None
@@ -127,9 +124,7 @@ class DDPGController:
         """
         if not self._ready:
             raise RuntimeError("DDPGController.act called before reset")
-        s = np.asarray(state_nd, dtype=float)
-        if s.shape != (STATE_SIZE,):
-            raise ValueError(f"state_nd must have shape ({STATE_SIZE},), got {s.shape}")
+        s = check_state_nd(state_nd)
         if not np.isfinite(s).all():
             bad = [i for i in range(STATE_SIZE) if not math.isfinite(s[i])]
             self.last_reason = f"non-finite state component(s) {bad}: no command"

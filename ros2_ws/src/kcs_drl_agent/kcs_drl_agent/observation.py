@@ -29,7 +29,8 @@ import numpy as np
 
 from kcs_guidance.waypoints import PathErrors, WaypointManager, course_over_ground_rad
 from kcs_sim.angles import ssa
-from kcs_sim.model import PSI, R, STATE_SIZE, U, V, X, Y
+from kcs_sim.model import PSI, R, U, V, X, Y
+from kcs_sim.state import check_state_nd
 
 OBSERVATION_NAMES: tuple[str, ...] = (
     "cross_track_error_L", "course_error_rad", "distance_to_waypoint_L", "yaw_rate_nd")
@@ -124,9 +125,7 @@ def observe(manager: WaypointManager, state_nd: np.ndarray, spec: ObservationSpe
     environment and by :class:`kcs_drl_agent.controller.DDPGController`. Raises ValueError for
     a state of the wrong shape or a non-finite position (WaypointManager).
     """
-    s = np.asarray(state_nd, dtype=float)
-    if s.shape != (STATE_SIZE,):
-        raise ValueError(f"state_nd must have shape ({STATE_SIZE},), got {s.shape}")
+    s = check_state_nd(state_nd)
     err = manager.update(float(s[X]), float(s[Y]))
     chi = course_over_ground_rad(float(s[PSI]), float(s[U]), float(s[V]))
     chi_e = manager.course_error_rad(chi, err.path_angle_rad)

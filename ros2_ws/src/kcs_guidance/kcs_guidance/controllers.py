@@ -26,7 +26,8 @@ from kcs_guidance.pd import KD, KP, PDHeadingController
 from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIUS_L,
                                     PathErrors, WaypointManager, course_over_ground_rad)
 from kcs_sim.constants import RUDDER_LIMIT_RAD
-from kcs_sim.model import PSI, R, STATE_SIZE, U, V, X, Y
+from kcs_sim.model import PSI, R, U, V, X, Y
+from kcs_sim.state import check_state_nd
 
 CONTROL_PERIOD_ND = 0.3   #: paper decision interval (non-dimensional time, about 5.6 s)
 
@@ -121,7 +122,7 @@ class ILOSGuidance:
     def update(self, state_nd: np.ndarray, dt_nd: float,
                previous_command_saturated: bool = False) -> GuidanceOutput:
         """Guidance for the ship state (7,) over the next ``dt_nd`` [L/U_des]."""
-        s = _check_state(state_nd)
+        s = check_state_nd(state_nd)
         chi = course_over_ground_rad(float(s[PSI]), float(s[U]), float(s[V]))
         err = self.waypoints.update(float(s[X]), float(s[Y]), course_rad=chi)
         psi_d = self.ilos.desired_heading_rad(err.path_angle_rad, err.cross_track_error_L)
@@ -167,7 +168,7 @@ class PDILOSController:
         The path is start -> waypoints with start = ``start_xy_L`` [L] if given, else the
         ship's position in ``state_nd`` (7,) (the Controller protocol's form).
         """
-        s = _check_state(state_nd)
+        s = check_state_nd(state_nd)
         start = (s[X], s[Y]) if start_xy_L is None else start_xy_L
         self.guidance.reset(waypoints_L, start)
         self.pd.reset()
@@ -180,14 +181,9 @@ class PDILOSController:
 
     def act(self, state_nd: np.ndarray, dt_nd: float) -> float:
         """Rudder command delta_c [rad] for the ship state (7,), held for ``dt_nd``."""
-        s = _check_state(state_nd)
+        s = check_state_nd(state_nd)
         out = self.guidance.update(s, dt_nd, previous_command_saturated=self.pd.saturated)
         self.status = out
         return self.pd.command(out.desired_heading_rad, float(s[PSI]), float(s[R]))
 
 
-def _check_state(state_nd: np.ndarray) -> np.ndarray:
-    s = np.asarray(state_nd, dtype=float)
-    if s.shape != (STATE_SIZE,):
-        raise ValueError(f"state_nd must have shape ({STATE_SIZE},), got {s.shape}")
-    return s

@@ -38,6 +38,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 
 from kcs_sim.angles import ssa
 from kcs_sim.config_io import ConfigError, quote, read_yaml_file, validate
+from kcs_sim.share import share_file
 
 QUADRANT_DISTANCE_L = 10.0       #: paper Sec. 5.1: waypoints at (+-10 L, +-10 L)
 ELLIPSE_SEMI_AXIS_NORTH_L = 14.0  #: paper Sec. 5.2, semi-major axis (along x, north)
@@ -98,7 +99,7 @@ def validate_waypoints(waypoints_L: Any, start_xy_L: Optional[Sequence[float]] =
             raise PathError(f"start position is not finite: {start.tolist()}")
         points = np.vstack((start, wp))
         offset = 0
-    seg = np.hypot(*np.diff(points, axis=0).T)
+    seg = segment_lengths_L(points)
     short = seg < min_segment_L
     if short.any():
         i = int(np.argmax(short))
@@ -106,6 +107,17 @@ def validate_waypoints(waypoints_L: Any, start_xy_L: Optional[Sequence[float]] =
         raise PathError(f"zero-length segment: {a} and waypoint {i + offset + 1} are "
                         f"{seg[i]:.3g} L apart (minimum {min_segment_L:g} L)")
     return wp
+
+
+def segment_lengths_L(polyline: np.ndarray) -> np.ndarray:
+    """Lengths (N-1,) of the segments of a polyline (N, 2); in the polyline's unit (L)."""
+    pts = np.asarray(polyline, dtype=float).reshape(-1, 2)
+    return np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+
+
+def path_length_L(polyline: np.ndarray) -> float:
+    """Total length of a polyline (N, 2); in the polyline's unit (L)."""
+    return float(np.sum(segment_lengths_L(polyline)))
 
 
 def polyline_L(start_xy_L: Sequence[float], waypoints_L: np.ndarray) -> np.ndarray:
@@ -225,6 +237,11 @@ class Scenario:
     def polyline_L(self) -> np.ndarray:
         """Planned path vertices start -> wp_1 .. wp_M, shape (M+1, 2) [L]."""
         return polyline_L(self.start_xy_L, self.waypoints_L)
+
+    @property
+    def length_L(self) -> float:
+        """Length of the planned path start -> wp_M [L]."""
+        return path_length_L(self.polyline_L)
 
     @property
     def is_calm(self) -> bool:
@@ -381,13 +398,9 @@ def scenario_dirs() -> List[Path]:
     here = Path(__file__).resolve().parent.parent / "scenarios"
     if here.is_dir():
         dirs.append(here)
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory("kcs_guidance")) / "scenarios"
-        if share.is_dir() and share not in dirs:
-            dirs.append(share)
-    except Exception:  # noqa: BLE001 - not installed / no ament index: source tree only
-        pass
+    share = share_file("kcs_guidance", "scenarios")
+    if share is not None and share.is_dir() and share not in dirs:
+        dirs.append(share)
     return dirs
 
 

@@ -113,9 +113,7 @@ class EpisodeResult:
 
 def default_max_time_nd(scenario: Scenario) -> float:
     """Time budget [L/U_des]: twice the planned path length at the start speed, plus 30."""
-    poly = scenario.polyline_L
-    length = float(np.sum(np.hypot(*np.diff(poly, axis=0).T)))
-    return 2.0 * length / scenario.start_u_nd + 30.0
+    return 2.0 * scenario.length_L / scenario.start_u_nd + 30.0
 
 
 def run_closed_loop(scenario: Union[Scenario, str, os.PathLike], controller: Controller,

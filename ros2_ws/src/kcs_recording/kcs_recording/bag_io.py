@@ -28,6 +28,7 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 import numpy as np
 
 from kcs_sim import messages as m
+from kcs_sim.share import share_file
 
 #: The project's interface package: its messages are always registered.
 PROJECT_PACKAGES = ('kcs_interfaces',)
@@ -48,17 +49,11 @@ class TypestoreError(LookupError):
 
 
 # --- message definitions -----------------------------------------------------------------
-def ament_prefixes() -> List[Path]:
-    """The install prefixes of AMENT_PREFIX_PATH, in order."""
-    return [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-
-
 def package_msg_dir(package: str) -> Path:
-    """``share/<package>/msg`` of the first prefix that has it; TypestoreError if none does."""
-    for prefix in ament_prefixes():
-        candidate = prefix / 'share' / package / 'msg'
-        if candidate.is_dir():
-            return candidate
+    """``share/<package>/msg`` of the installed package; TypestoreError if it has none."""
+    found = share_file(package, 'msg')
+    if found is not None and found.is_dir():
+        return found
     raise TypestoreError(
         f"no message definitions of '{package}' under AMENT_PREFIX_PATH="
         f"{os.environ.get('AMENT_PREFIX_PATH', '')!r} (source env.sh or install/setup.bash)")

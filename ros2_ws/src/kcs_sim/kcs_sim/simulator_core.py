@@ -23,6 +23,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from kcs_sim import constants as c
+from kcs_sim.angles import sat
 from kcs_sim.model import ModelDomainError, initial_state, step_nd, wind_from_to_rad
 
 TIMEOUT_POLICIES = ('hold', 'amidships')
@@ -123,7 +124,7 @@ class SimulatorCore:
             return CommandVerdict(False, False, reason=f'non-finite rudder angle {rudder_rad!r}'
                                   f' from {source!r}')
         saturated = abs(rudder_rad) > self.rudder_limit_rad
-        value = min(max(float(rudder_rad), -self.rudder_limit_rad), self.rudder_limit_rad)
+        value = sat(float(rudder_rad), self.rudder_limit_rad)
         self._latest[source] = (value, int(step))
         pending = source == self.controller and int(step) == self.step_index
         if pending:
