@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import os
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,6 +159,11 @@ def test_stopped_node_leaves_no_process(node_process):
     assert not roskit.process_group_alive(pgid)
 
 
-def test_dds_is_confined_to_this_machine():
-    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
-    assert 0 <= int(os.environ['ROS_DOMAIN_ID']) <= 101
+def test_node_processes_keep_dds_on_this_machine_in_the_session_domain(node_process):
+    """What a started node really runs with (its /proc environment), not what we set here."""
+    sim = node_process('kcs_sim', 'simulator')
+    env = dict(item.split('=', 1) for item in
+               Path(f'/proc/{sim.pid}/environ').read_text().split('\0') if '=' in item)
+    assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
+    # The session's private domain (conftest), never the shared default 0.
+    assert env.get('ROS_DOMAIN_ID') == os.environ['ROS_DOMAIN_ID'] != '0'

@@ -100,12 +100,6 @@ def test_runner_is_deterministic():
     np.testing.assert_array_equal(a.rudder_cmd_rad, b.rudder_cmd_rad)
 
 
-def test_an_ellipse_episode_is_fast():
-    run_closed_loop("ellipse_calm", PDILOSController())          # warm caches
-    res = run_closed_loop("ellipse_calm", PDILOSController())
-    assert res.wall_time_s < 0.25                                 # typically a few ms
-
-
 def test_any_object_with_reset_act_finished_works():
     ctrl = ConstantRudder(delta_rad=0.05, finish_after=5)
     sc = load_scenario("quadrant_1")

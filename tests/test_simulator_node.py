@@ -24,10 +24,12 @@ class ScriptedController:
         self.sources = sources
         self.answer_until = answer_until
         self.states = []
+        self.received = 0          # every message, re-offers included
         self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_STREAM)
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg):
+        self.received += 1
         if self.states and msg.step == self.states[-1].step:
             return  # the simulator re-offers state 0 until the first answer
         self.states.append(msg)
@@ -211,8 +213,9 @@ def test_realtime_mode_applies_the_latest_command_at_the_speed_up(node_process, 
     from kcs_sim.simulator_node import STEP_PERIOD_S
 
     sim_s = steps * STEP_PERIOD_S
-    # Loose: a loaded machine may run slower than asked, never much faster.
-    assert sim_s / wall < 100.0 * 1.5
+    # Loose both ways: a loaded machine may run slower than asked (not 20 times slower),
+    # never much faster.
+    assert 100.0 / 20.0 < sim_s / wall < 100.0 * 1.5, sim_s / wall
     tail = ctrl.states[-5:]
     assert all(s.controller == 'pd' for s in tail)
     assert all(math.degrees(s.rudder_command_rad) == pytest.approx(-12.0) for s in tail)
@@ -220,8 +223,6 @@ def test_realtime_mode_applies_the_latest_command_at_the_speed_up(node_process, 
 
 
 def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, ros_node):
-    import time
-
     from kcs_interfaces.msg import ShipState
     from kcs_sim.messages import TOPIC_STATE
     from kcs_sim.node_utils import QOS_STREAM
@@ -230,8 +231,9 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     sim = node_process('kcs_sim', 'simulator', params={'wait_for_subscribers': 2})
     assert roskit.wait_until(lambda: len(ctrl.states) > 0, 30, executor=ros_node.executor_), \
         sim.output()
-    t_end = time.monotonic() + 2.0
-    roskit.wait_until(lambda: time.monotonic() > t_end, 5, executor=ros_node.executor_)
+    # The simulator re-offers step 0 while it waits: several offers, and no step taken.
+    assert roskit.wait_until(lambda: ctrl.received >= 4, 30, executor=ros_node.executor_), \
+        sim.output()
     assert all(s.step == 0 for s in ctrl.states)      # one listener of two: no step taken
     late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_STREAM)
     assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()

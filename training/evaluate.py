@@ -12,8 +12,8 @@ actor; success = entering 0.5 L of the goal within 160 steps).
 
 Beyond the paper's cases: ``test_paths``, every controller on ``--test-paths`` seeded random
 multi-waypoint paths drawn like the validation paths but with another seed (held out from
-checkpoint selection and PD tuning). ``ddpg_rich`` (optional) is the moonshot variant
-(``models/ddpg_rich.*``, richer observation, multi-waypoint training).
+checkpoint selection and PD tuning). ``ddpg_rich`` (optional, ``--rich-policy FILE``) is a
+variant with a richer observation trained on multi-waypoint paths; none is shipped.
 
 ``--write-metadata`` stores the figures in the policy's JSON (``evaluation``); the weights and
 their sha256 are untouched.
@@ -50,7 +50,6 @@ METRIC_KEYS = ("completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
                "rudder_rate_rms_deg_s", "time_s")
 RANDOM_EPISODES_SEED = 777
 TEST_PATHS_SEED = 4242           # held out: validation paths use ValidationConfig.seed
-DEFAULT_RICH = REPO_ROOT / "ros2_ws" / "src" / "kcs_drl_agent" / "models" / "ddpg_rich.json"
 
 
 def load_pd_tuned(path: str | Path) -> PDILOSConfig:
@@ -82,7 +81,9 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
         proto = DDPGController.from_file(policy)
         out["ddpg"] = lambda: DDPGController(proto.actor, proto.spec, proto.metadata)
     if "ddpg_rich" in names:
-        rich = DDPGController.from_file(rich_policy or DEFAULT_RICH)
+        if rich_policy is None:  # no such policy is shipped: the user names the file
+            raise ValueError("controller 'ddpg_rich' needs --rich-policy FILE (a policy .json)")
+        rich = DDPGController.from_file(rich_policy)
 
         def _rich():
             c = DDPGController(rich.actor, rich.spec, rich.metadata)
@@ -200,13 +201,18 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--pd-tuned", default=None, help=f"default {DEFAULT_PD_TUNED}")
     ap.add_argument("--controllers", nargs="+", default=["pd", "pd_tuned", "ddpg"])
     ap.add_argument("--episodes", type=int, default=200)
-    ap.add_argument("--rich-policy", default=None, help=f"default {DEFAULT_RICH}")
+    ap.add_argument("--rich-policy", default=None,
+                    help="policy .json of the 'ddpg_rich' controller (none is shipped)")
     ap.add_argument("--test-paths", type=int, default=20)
     ap.add_argument("--write-metadata", action="store_true",
                     help="store the figures in the policy's JSON metadata")
     args = ap.parse_args(argv)
-    result = evaluate(args.policy, args.pd_tuned, tuple(args.controllers), args.episodes,
-                      args.rich_policy, args.test_paths)
+    try:
+        result = evaluate(args.policy, args.pd_tuned, tuple(args.controllers), args.episodes,
+                          args.rich_policy, args.test_paths)
+    except ValueError as exc:  # a bad option or file, named in the message
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2
     if args.write_metadata and "ddpg" in args.controllers:
         meta_path = Path(result["policy"]).with_suffix(".json")
         meta = json.loads(meta_path.read_text())

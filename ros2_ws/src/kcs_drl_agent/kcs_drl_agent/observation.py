@@ -2,7 +2,7 @@
 
 s_t = [d_c, chi_e, d_wp, r'] with
   d_c   cross-track error to the active segment [L]             (WaypointManager)
-  chi_e course error, path bearing minus course over ground [rad] (WaypointManager)
+  chi_e course error, course over ground minus path bearing, ssa(chi - pi_p) [rad] (WaypointManager)
   d_wp  distance to the active waypoint [L]                      (WaypointManager)
   r'    yaw rate, non-dimensional (r L / U_des)                  (state[R])
 
