@@ -32,3 +32,14 @@ def sat(x: ArrayOrFloat, limit: float) -> ArrayOrFloat:
     if isinstance(x, (float, int)):
         return float(min(max(x, -limit), limit))
     return np.clip(np.asarray(x, dtype=float), -limit, limit)
+
+
+def wind_from_to_rad(from_rad: ArrayOrFloat) -> ArrayOrFloat:
+    """Direction a wind blows TO from the direction it comes FROM (NED, rad), in [-pi, pi).
+
+    The one "from" -> "to" conversion: messages and scenarios give the wind where it comes FROM
+    (meteorological), the model takes where the air moves TO.
+    """
+    if isinstance(from_rad, (float, int)):
+        return ssa(from_rad + math.pi)
+    return ssa(np.asarray(from_rad, dtype=float) + math.pi)

@@ -102,3 +102,41 @@ WIND_AX_M2 = WIND_MODEL_B_M * (WIND_MODEL_DEPTH_M - WIND_MODEL_DRAFT_M)   #: fro
 WIND_AY_M2 = WIND_MODEL_L_M * (WIND_MODEL_DEPTH_M - WIND_MODEL_DRAFT_M)   #: lateral area
 #: q' / U_rw'^2 = rho_air / (rho_water L_m d_m)  [1/m^2]
 WIND_Q_PER_U2 = RHO_AIR_KGPM3 / (RHO_WATER_KGPM3 * WIND_MODEL_L_M * WIND_MODEL_DRAFT_M)
+
+# --- Wind, Blendermann (1994) "container ship, loaded" (as tabulated in Fossen's MSS) --------
+BLENDERMANN_CD_T = 0.90                       #: transverse drag coefficient CD_t
+BLENDERMANN_CD_LAF_BOW = 0.55                 #: CD_lAF(0), head winds (|gamma_r| <= 90 deg)
+BLENDERMANN_CD_LAF_STERN = 0.55               #: CD_lAF(pi), stern winds
+BLENDERMANN_DELTA = 0.40                      #: cross-force parameter delta
+BLENDERMANN_KAPPA = 1.4                       #: rolling-moment factor (3 DOF: unused)
+
+# --- KCS above-water geometry, loaded (an ESTIMATE: the KCS has no published windage drawing;
+# the reasoning and the sum are in docs/sea.md). Depth 19.0 m, draught 10.8 m: freeboard 8.2 m.
+KCS_LOA_M = 243.0                             #: length over all [m] (SIMMAN 2008 KCS)
+KCS_DEPTH_M = 19.0                            #: moulded depth D [m]
+KCS_FREEBOARD_M = KCS_DEPTH_M - DRAFT_M       #: 8.2 m
+KCS_TIER_M = 2.59                             #: one container tier, 8 ft 6 in [m]
+KCS_DECK_TIERS = 5                            #: deck load, tiers
+KCS_DECK_STACK_LENGTH_M = 180.0               #: length of the deck stacks [m]
+KCS_DECK_STACK_ROWS_WIDTH_M = 12 * 2.44 + 2.0  #: 12 rows of 8 ft boxes plus lashing gaps [m]
+KCS_DECK_STACK_CENTRE_M = 5.0                 #: stacks' centre, forward of midships [m]
+KCS_HOUSE_EXPOSED_L_M2 = 230.0                #: deckhouse + funnel above the stacks, side [m^2]
+KCS_HOUSE_EXPOSED_F_M2 = 200.0                #: deckhouse above the stacks, front [m^2]
+KCS_HOUSE_X_M = -90.0                         #: deckhouse (aft) from midships [m]
+KCS_HOUSE_Z_M = KCS_FREEBOARD_M + KCS_DECK_TIERS * KCS_TIER_M + 6.0   #: its centroid height
+_HULL_L_M2 = KCS_LOA_M * KCS_FREEBOARD_M
+_STACK_H_M = KCS_DECK_TIERS * KCS_TIER_M
+_STACK_L_M2 = KCS_DECK_STACK_LENGTH_M * _STACK_H_M
+KCS_WIND_AL_M2 = _HULL_L_M2 + _STACK_L_M2 + KCS_HOUSE_EXPOSED_L_M2    #: lateral area A_L
+KCS_WIND_AF_M2 = (B_M * KCS_FREEBOARD_M + KCS_DECK_STACK_ROWS_WIDTH_M * _STACK_H_M
+                  + KCS_HOUSE_EXPOSED_F_M2)                           #: frontal area A_F
+#: s_L, centroid of A_L from midships, forward positive [m]
+KCS_WIND_SL_M = (_STACK_L_M2 * KCS_DECK_STACK_CENTRE_M
+                 + KCS_HOUSE_EXPOSED_L_M2 * KCS_HOUSE_X_M) / KCS_WIND_AL_M2
+#: s_H, centroid of A_L above the waterline [m] (roll only; documented, unused in 3 DOF)
+KCS_WIND_SH_M = (_HULL_L_M2 * 0.5 * KCS_FREEBOARD_M
+                 + _STACK_L_M2 * (KCS_FREEBOARD_M + 0.5 * _STACK_H_M)
+                 + KCS_HOUSE_EXPOSED_L_M2 * KCS_HOUSE_Z_M) / KCS_WIND_AL_M2
+
+# --- Ocean current and speed setting -----------------------------------------------------------
+PROP_REV_S_DESIGN = PROP_REV_S                #: propeller revolutions at the design speed [rev/s]

@@ -2,21 +2,34 @@
 
 Equations: ``shared/reference/kcs_mmg.md`` (Yoshimura and Masumoto 2012 hull derivatives,
 SIMMAN KCS propeller/rudder factors, Deraj et al. 2023 wind and rudder actuator; masses of the
-seed paper's Table 2). Frames: earth NED (x north, y east, heading clockwise from north), body
-x forward, y starboard. A positive rudder angle turns the ship to starboard (r > 0).
+seed paper's Table 2) and ``shared/reference/disturbances.md`` (Blendermann 1994 wind loads,
+ocean current). Frames: earth NED (x north, y east, heading clockwise from north), body x
+forward, y starboard. A positive rudder angle turns the ship to starboard (r > 0).
 
 State, shape (7,) or (N, 7): ``[u_nd, v_nd, r_nd, x_L, y_L, psi_rad, delta_rad]``
 (speeds in U_des, yaw rate in U_des / L, positions in ship lengths, heading and rudder angle in
 rad). Time is non-dimensional (unit L / U_des, about 18.6 s). The heading is integrated as is,
 never wrapped: wrap it with :func:`kcs_sim.angles.ssa` where an angle in [-pi, pi) is needed.
 
-One compiled scalar kernel (:func:`_rhs`) gives the derivative; one compiled RK4 routine
-(:func:`_rk4_ship`) advances one ship. ``step_nd`` runs it for one ship or loops it over a
-batch, and ``derivative_nd`` exposes the same kernel to scipy.
+**Ocean current** (Fossen 2021, Ch. 10.3, relative-velocity form): ``u_nd, v_nd`` are the
+velocity THROUGH THE WATER; hull, propeller and rudder forces use it, and the kinematics add
+the current: dx/dt = u cos psi - v sin psi + V_c cos beta_c (beta_c the direction the current
+flows TO). For a uniform current these are the calm-water equations in relative velocities, so
+the ground track is the calm-water track plus V_c t. The position (x_L, y_L) is over ground.
+With no current, through the water and over ground are the same.
 
-Wind: ``wind_speed_nd`` > 0 switches on the paper's section 5.3 wind model (air speed relative
-to the ship, so it includes the air drag of the ship's own motion); ``wind_speed_nd == 0``
-is calm air with no wind force at all, as the paper group's code does with its wind flag off.
+**Wind** (``wind_model``), air velocity relative to the ship's velocity over ground:
+``"paper"`` (default; the paper's section 5.3 hull-windage model, ``wind_speed_nd == 0`` is
+calm air with no wind force, as the paper group's code does with its wind flag off) or
+``"blendermann"`` (Blendermann 1994, container ship loaded, with the estimated KCS areas of
+:mod:`kcs_sim.constants`; the ship's own air drag counts also in still air).
+
+**Speed setting**: ``propeller_rps`` the revolutions [rev/s] (design ``c.PROP_REV_S``).
+
+Layout of this file: (1) the equations, one small function per term of the sheet; (2) the
+speed tricks, in one marked section; (3) the compiled steppers; (4) the Python layer.
+:mod:`kcs_sim.model_reference` is the same right-hand side in plain numpy (the tests check this
+kernel against it).
 """
 
 import math
@@ -26,7 +39,7 @@ import numpy as np
 from numba import njit, prange
 
 from kcs_sim import constants as c
-from kcs_sim.angles import ssa
+from kcs_sim.angles import wind_from_to_rad  # noqa: F401  (re-exported: the one conversion)
 
 ArrayOrFloat = Union[float, np.ndarray]
 
@@ -42,6 +55,13 @@ U_MIN_ND = 0.05           #: below this surge speed the MMG model is outside its
 PARALLEL_MIN_SHIPS = 128
 MAX_SUBSTEP_ND = 0.2      #: largest RK4 sub-step (2 T_R; RK4 on the T_R lag fails above 0.28)
 
+#: wind load models, by name -> kernel code (0 is "no wind force")
+WIND_MODELS = {"paper": 1, "blendermann": 2}
+_NO_WIND = 0
+_PAPER = 1
+_BLENDERMANN = 2
+PROP_RPS_MIN = 0.2        #: lowest accepted revolutions [rev/s] (about 2.5 kn steady)
+
 _F64 = np.dtype(np.float64)
 _SHAPE1 = (STATE_SIZE,)
 
@@ -56,34 +76,35 @@ _MI22 = _M33 * _INV_DET
 _MI23 = -_MXG * _INV_DET
 _MI33 = _M22 * _INV_DET
 _INV_M11 = 1.0 / _M11
-_J_PER_U = c.U_DES_MPS * (1.0 - c.WAKE_P) / (c.PROP_REV_S * c.PROP_D_M)   # J / u'
+_J_PER_U = c.U_DES_MPS * (1.0 - c.WAKE_P) / (c.PROP_REV_S * c.PROP_D_M)   # J / u' at design n
 _XP_PER_KT = ((1.0 - c.THRUST_DEDUCTION) * c.PROP_D_M ** 4 * c.PROP_REV_S ** 2
-              / (0.5 * c.L_M * c.DRAFT_M * c.U_DES_MPS ** 2))             # X_P' / K_T
+              / (0.5 * c.L_M * c.DRAFT_M * c.U_DES_MPS ** 2))             # X_P' / K_T, design n
 _UR_FACTOR = c.EPSILON_R * (1.0 - c.WAKE_P)
 _FN_FACTOR = c.RUDDER_AREA_RATIO * c.F_ALPHA
 _XR_FACTOR = -(1.0 - c.T_R)
 _YR_FACTOR = -(1.0 + c.A_H)
 _NR_FACTOR = -(c.XR_ND + c.A_H * c.XH_ND)
-_WX = c.WIND_AX_M2 * c.WIND_Q_PER_U2         # X_W' = _WX C_X U_rw'^2
-_WY = c.WIND_AY_M2 * c.WIND_Q_PER_U2         # Y_W' = _WY C_Y U_rw'^2, N_W' = _WY C_N U_rw'^2
+_WX = c.WIND_AX_M2 * c.WIND_Q_PER_U2         # paper: X_W' = _WX C_X U_rw'^2
+_WY = c.WIND_AY_M2 * c.WIND_Q_PER_U2         # paper: Y_W' = _WY C_Y U_rw'^2, N_W' = _WY C_N U_rw'^2
+_AIR = c.RHO_AIR_KGPM3 / c.RHO_WATER_KGPM3
+_BX = _AIR * c.KCS_WIND_AF_M2 / (c.L_M * c.DRAFT_M)        # Blendermann: X_W' = _BX CX V_r'^2
+_BY = _AIR * c.KCS_WIND_AL_M2 / (c.L_M * c.DRAFT_M)        # Y_W' = _BY CY V_r'^2
+_BN = _BY * c.KCS_LOA_M / c.L_M                            # N_W' = _BN CN V_r'^2
+_B_SL = c.KCS_WIND_SL_M / c.KCS_LOA_M                      # s_L / L_oa
+_B_CDT = c.BLENDERMANN_CD_T
+_B_CDF_BOW = c.BLENDERMANN_CD_LAF_BOW
+_B_CDF_STERN = c.BLENDERMANN_CD_LAF_STERN
+_B_DEN_BOW = 0.5 * c.BLENDERMANN_DELTA * (
+    1.0 - _B_CDF_BOW * c.KCS_WIND_AF_M2 / c.KCS_WIND_AL_M2 / _B_CDT)  # 0.5 delta (1 - CD_l/CD_t)
+_B_DEN_STERN = 0.5 * c.BLENDERMANN_DELTA * (
+    1.0 - _B_CDF_STERN * c.KCS_WIND_AF_M2 / c.KCS_WIND_AL_M2 / _B_CDT)
+_HALF_PI = 0.5 * math.pi
 _DELTA_MAX = c.RUDDER_LIMIT_RAD
 _RATE_MAX = c.RUDDER_RATE_MAX_ND
 _INV_TR = 1.0 / c.RUDDER_TIME_CONSTANT_ND
-_C_JET = 8.0 / (math.pi * _J_PER_U ** 2)   # 8 K_T / (pi J^2) = _C_JET K_T / u'^2
+_C_JET = 8.0 / (math.pi * _J_PER_U ** 2)   # 8 K_T / (pi J^2) = _C_JET K_T / u'^2 (design n)
 _U_MIN = U_MIN_ND
-_I6, _I12, _I20, _I30, _I42, _I56, _I72, _I90, _I110, _I132 = (
-    1.0 / 6.0, 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0, 1.0 / 42.0, 1.0 / 56.0, 1.0 / 72.0,
-    1.0 / 90.0, 1.0 / 110.0, 1.0 / 132.0)  # Taylor factors of sin and cos
-
-#: every number frozen into the compiled code; a changed value forces a recompile (see end)
-_FINGERPRINT = float(hash((
-    _M, _MXG, _M11, _M22, _M33, _INV_DET, _MI22, _MI23, _MI33, _C_JET, _J_PER_U, _XP_PER_KT,
-    _UR_FACTOR, _FN_FACTOR, _XR_FACTOR, _YR_FACTOR, _NR_FACTOR, _WX, _WY, _DELTA_MAX,
-    _RATE_MAX, _INV_TR, _U_MIN,
-    c.X0, c.XBB, c.XBR_MINUS_MY, c.XRR, c.XBBBB, c.YB, c.YR_MINUS_MX, c.YBBB, c.YBBR, c.YBRR,
-    c.YRRR, c.NB, c.NR, c.NBBB, c.NBBR, c.NBRR, c.NRRR, c.KT_A0, c.KT_A1, c.KT_A2, c.XP_ND,
-    c.LR_ND, c.GAMMA_R_POS, c.GAMMA_R_NEG, c.ETA_R, c.KAPPA_R,
-)) % 2 ** 52)
+_REV_MIN = PROP_RPS_MIN / c.PROP_REV_S
 
 # status codes returned by the compiled kernels
 _OK = 0
@@ -94,6 +115,9 @@ _BAD_WIND_SPEED = 4
 _BAD_WIND_DIR = 5
 _BAD_RESULT = 6     # result not finite
 _BAD_RESULT_U = 7   # result u_nd <= U_MIN_ND
+_BAD_CURRENT_SPEED = 8
+_BAD_CURRENT_DIR = 9
+_BAD_PROP = 10
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -102,22 +126,14 @@ class ModelDomainError(ValueError):
     """The state left the MMG model's domain (u_nd <= U_MIN_ND, or a non-finite state)."""
 
 
-@njit(**_JIT)
-def _compiled_fingerprint():
-    return _FINGERPRINT
-
+# ============================================================================================
+# (1) The equations, term by term as the sheet writes them (prime-II units)
+# ============================================================================================
 
 @njit(inline="always", **_JIT)
-def _rhs(u, v, r, sp, cp, delta, sd, cd, delta_c, windy, wn, we):
-    """Prime-II state derivative of one ship, the sheet's equations.
-
-    The angles come with their sines and cosines (sp, cp of psi; sd, cd of delta) so that the
-    RK4 stages can rotate them instead of calling sin/cos. delta_c in rad (any value: the
-    actuator saturates it). Wind: windy (V_w' > 0), wn, we = V_w' cos(beta_w), V_w' sin(beta_w)
-    (north and east components of the air velocity).
-    """
-    # hull (drift angle beta = atan2(-v', u'); atan(-v'/u') is the same for u' > 0, and faster)
-    b = math.atan(-v / u) if u > 0.0 else math.atan2(-v, u)
+def _hull(u, v, r):
+    """X_H', Y_H', N_H' and the drift angle beta = atan2(-v', u') (velocity through water)."""
+    b = math.atan(-v / u) if u > 0.0 else math.atan2(-v, u)   # same as atan2 for u' > 0
     b2 = b * b
     r2 = r * r
     br = b * r
@@ -126,54 +142,156 @@ def _rhs(u, v, r, sp, cp, delta, sd, cd, delta_c, windy, wn, we):
            + br * (c.YBBR * b + c.YBRR * r))
     n_h = (b * (c.NB + c.NBBB * b2) + r * (c.NR + c.NRRR * r2)
            + br * (c.NBBR * b + c.NBRR * r))
-    # propeller at constant revolutions: J = u' U_des (1 - w_P) / (n D_P)
-    j = _J_PER_U * u
+    return x_h, y_h, n_h, b
+
+
+@njit(inline="always", **_JIT)
+def _propeller(u, j_per_u, xp_per_kt):
+    """K_T and X_P' at the revolutions n: J = u' U_des (1 - w_P) / (n D_P) = j_per_u u'."""
+    j = j_per_u * u
     kt = c.KT_A0 + c.KT_A1 * j + c.KT_A2 * j * j
-    x_p = _XP_PER_KT * kt
-    # rudder: inflow u_R', v_R'; F_N' = A_R/(L d) f_alpha U_R'^2 sin(alpha_R).
-    # u' sqrt(1 + 8 K_T / (pi J^2)) = sqrt(u'^2 + _C_JET K_T) for u' > 0 (no division)
-    jet = u + c.KAPPA_R * (math.sqrt(u * u + _C_JET * kt) - u)
+    return kt, xp_per_kt * kt
+
+
+@njit(inline="always", **_JIT)
+def _rudder(u, v, r, b, kt, c_jet, sd, cd):
+    """X_R', Y_R', N_R' from the inflow u_R', v_R' and F_N' (sd, cd: sin, cos of delta).
+
+    u' sqrt(1 + 8 K_T / (pi J^2)) = sqrt(u'^2 + c_jet K_T) for u' > 0 (no division), and
+    U_R^2 sin(delta - atan2(-v_R, u_R)) = U_R (u_R sin(delta) + v_R cos(delta)).
+    """
+    jet = u + c.KAPPA_R * (math.sqrt(u * u + c_jet * kt) - u)
     u_r = _UR_FACTOR * math.sqrt(c.ETA_R * jet * jet + (1.0 - c.ETA_R) * u * u)
-    gamma = c.GAMMA_R_POS if b - c.XP_ND * r > 0.0 else c.GAMMA_R_NEG
+    gamma = c.GAMMA_R_POS if b - c.XP_ND * r > 0.0 else c.GAMMA_R_NEG   # beta_P = beta - x_P' r'
     v_r = gamma * (v + c.LR_ND * r)
-    # U_R^2 sin(delta - atan2(-v_R, u_R)) = U_R (u_R sin(delta) + v_R cos(delta))
     f_n = _FN_FACTOR * math.sqrt(u_r * u_r + v_r * v_r) * (u_r * sd + v_r * cd)
     f_n_cd = f_n * cd
-    x_r = _XR_FACTOR * f_n * sd
-    y_r = _YR_FACTOR * f_n_cd
-    n_r = _NR_FACTOR * f_n_cd
-    # wind, body components u_w = V cos(beta_w - psi), v_w = V sin(beta_w - psi); relative
-    # air velocity (u_rw, v_rw); C_X U_rw^2 = cos(gamma_w) U_rw^2 = -u_rw U_rw, likewise C_Y
-    x_w = 0.0
-    y_w = 0.0
-    n_w = 0.0
-    if windy:
-        u_rw = u - (wn * cp + we * sp)
-        v_rw = v - (we * cp - wn * sp)
-        u_rel = math.sqrt(u_rw * u_rw + v_rw * v_rw)
-        x_w = -_WX * u_rw * u_rel
-        y_w = -_WY * v_rw * u_rel
-        n_w = 0.5 * y_w
+    return _XR_FACTOR * f_n * sd, _YR_FACTOR * f_n_cd, _NR_FACTOR * f_n_cd
+
+
+@njit(inline="always", **_JIT)
+def _wind_paper(u_rw, v_rw):
+    """Paper model: C_X U_rw^2 = cos(gamma_w) U_rw^2 = -u_rw U_rw, C_Y likewise, C_N = C_Y / 2."""
+    u_rel = math.sqrt(u_rw * u_rw + v_rw * v_rw)
+    y_w = -_WY * v_rw * u_rel
+    return -_WX * u_rw * u_rel, y_w, 0.5 * y_w
+
+
+@njit(inline="always", **_JIT)
+def _wind_blendermann(u_rw, v_rw):
+    """Blendermann (1994) loads; gamma_r = atan2(-v_rw, u_rw) from the bow (0 = head wind).
+
+    den = 1 - 0.5 delta (1 - CD_l / CD_t) sin^2(2 gamma_r); CX = -CD_lAF cos(gamma_r) / den,
+    CY = CD_t sin(gamma_r) / den, CN = (s_L / L_oa - 0.18 (|gamma_r| - pi/2)) CY.
+    """
+    v2 = u_rw * u_rw + v_rw * v_rw
+    if v2 == 0.0:
+        return 0.0, 0.0, 0.0
+    vr = math.sqrt(v2)
+    s2c2 = 4.0 * u_rw * u_rw * v_rw * v_rw / (v2 * v2)          # sin^2(2 gamma_r)
+    if u_rw >= 0.0:                                              # |gamma_r| <= 90 deg
+        cdf, den = _B_CDF_BOW, 1.0 - _B_DEN_BOW * s2c2
+    else:
+        cdf, den = _B_CDF_STERN, 1.0 - _B_DEN_STERN * s2c2
+    cx_v2 = -cdf * u_rw * vr / den                               # CX V_r^2
+    cy_v2 = -_B_CDT * v_rw * vr / den                            # CY V_r^2
+    cn_v2 = (_B_SL - 0.18 * (abs(math.atan2(-v_rw, u_rw)) - _HALF_PI)) * cy_v2
+    return _BX * cx_v2, _BY * cy_v2, _BN * cn_v2
+
+
+@njit(inline="always", **_JIT)
+def _wind(model, u, v, sp, cp, an, ae):
+    """Wind force; (an, ae) the air velocity relative to the WATER (north, east), so that
+    (u_rw, v_rw) = ship velocity over ground - wind velocity, in the body frame."""
+    if model == _NO_WIND:
+        return 0.0, 0.0, 0.0
+    u_rw = u - (an * cp + ae * sp)
+    v_rw = v - (ae * cp - an * sp)
+    if model == _PAPER:
+        return _wind_paper(u_rw, v_rw)
+    return _wind_blendermann(u_rw, v_rw)
+
+
+@njit(inline="always", **_JIT)
+def _actuator(delta, delta_c):
+    """d(delta)/dt': first order T_R, rate cap, command saturated at +-35 deg."""
+    dc = min(max(delta_c, -_DELTA_MAX), _DELTA_MAX)
+    return min(max((dc - delta) * _INV_TR, -_RATE_MAX), _RATE_MAX)
+
+
+@njit(inline="always", **_JIT)
+def _rhs(u, v, r, sp, cp, delta, sd, cd, delta_c, sea):
+    """Prime-II state derivative of one ship: the sheet's equations.
+
+    The angles come with their sines and cosines (sp, cp of psi; sd, cd of delta), see the
+    speed tricks below. ``sea`` = (wind model code, air-over-water north, east [U_des],
+    current north, east [U_des], J/u', X_P'/K_T, c_jet) from :func:`_sea_terms`.
+    """
+    model, an, ae, cn, ce, j_per_u, xp_per_kt, c_jet = sea
+    x_h, y_h, n_h, b = _hull(u, v, r)
+    kt, x_p = _propeller(u, j_per_u, xp_per_kt)
+    x_r, y_r, n_r = _rudder(u, v, r, b, kt, c_jet, sd, cd)
+    x_w, y_w, n_w = _wind(model, u, v, sp, cp, an, ae)
     # rigid-body Coriolis (added-mass parts are inside Xbr - m_y' and Yr - m_x')
-    x_tot = x_h + x_p + x_r + x_w + _M * v * r + _MXG * r2
+    x_tot = x_h + x_p + x_r + x_w + _M * v * r + _MXG * (r * r)
     y_tot = y_h + y_r + y_w - _M * u * r
     n_tot = n_h + n_r + n_w - _MXG * u * r
     du = x_tot * _INV_M11
     dv = _MI22 * y_tot + _MI23 * n_tot      # inverse of the [m+my, m xG; m xG, Izz+Jzz] block
     dr = _MI23 * y_tot + _MI33 * n_tot
-    # rudder actuator: first order T_R, rate cap, command saturated at +-35 deg
-    dc = min(max(delta_c, -_DELTA_MAX), _DELTA_MAX)
-    dd = min(max((dc - delta) * _INV_TR, -_RATE_MAX), _RATE_MAX)
-    return du, dv, dr, u * cp - v * sp, u * sp + v * cp, r, dd
+    # kinematics over ground: velocity through the water rotated to NED, plus the current
+    return (du, dv, dr, u * cp - v * sp + cn, u * sp + v * cp + ce, r,
+            _actuator(delta, delta_c))
+
+
+@njit(inline="always", **_JIT)
+def _sea_terms(model, vw, bw, vc, bc, nr):
+    """Per-ship constants of a step: wind model code (0 when the paper model has no wind),
+    air velocity relative to the water, current (north, east) and the propeller factors at
+    revolutions nr = n / n_design (J/u' ~ 1/n, X_P'/K_T ~ n^2, c_jet ~ n^2)."""
+    wn = vw * math.cos(bw)
+    we = vw * math.sin(bw)
+    cn = vc * math.cos(bc)
+    ce = vc * math.sin(bc)
+    code = _NO_WIND if (model == _PAPER and not vw > 0.0) else model
+    n2 = nr * nr
+    return (code, wn - cn, we - ce, cn, ce, _J_PER_U / nr, _XP_PER_KT * n2, _C_JET * n2)
+
+
+# ============================================================================================
+# (2) SPEED TRICKS (all of them live here; none changes the equations above)
+#   - _shift: the RK4 stages rotate sin/cos of psi and delta by a Taylor series instead of
+#     calling sin/cos again (truncation below 1e-17 for |e| <= 0.25);
+#   - _FINGERPRINT: numba caches compiled code on disk with the module globals frozen in; a
+#     changed constant must force a rebuild, so every frozen number is hashed and compared;
+#   - one per-ship routine _rk4_ship and one row routine _step_row, called by the serial and
+#     the prange (parallel) batch loops, which differ only in range vs prange.
+# ============================================================================================
+
+_I6, _I12, _I20, _I30, _I42, _I56, _I72, _I90, _I110, _I132 = (
+    1.0 / 6.0, 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0, 1.0 / 42.0, 1.0 / 56.0, 1.0 / 72.0,
+    1.0 / 90.0, 1.0 / 110.0, 1.0 / 132.0)  # Taylor factors of sin and cos
+
+#: every number frozen into the compiled code; a changed value forces a recompile (see end)
+_FINGERPRINT = float(hash((
+    _M, _MXG, _M11, _M22, _M33, _INV_DET, _MI22, _MI23, _MI33, _C_JET, _J_PER_U, _XP_PER_KT,
+    _UR_FACTOR, _FN_FACTOR, _XR_FACTOR, _YR_FACTOR, _NR_FACTOR, _WX, _WY, _DELTA_MAX,
+    _RATE_MAX, _INV_TR, _U_MIN, _BX, _BY, _BN, _B_SL, _B_CDT, _B_CDF_BOW, _B_CDF_STERN,
+    _B_DEN_BOW, _B_DEN_STERN, _REV_MIN,
+    c.X0, c.XBB, c.XBR_MINUS_MY, c.XRR, c.XBBBB, c.YB, c.YR_MINUS_MX, c.YBBB, c.YBBR, c.YBRR,
+    c.YRRR, c.NB, c.NR, c.NBBB, c.NBBR, c.NBRR, c.NRRR, c.KT_A0, c.KT_A1, c.KT_A2, c.XP_ND,
+    c.LR_ND, c.GAMMA_R_POS, c.GAMMA_R_NEG, c.ETA_R, c.KAPPA_R,
+)) % 2 ** 52)
+
+
+@njit(**_JIT)
+def _compiled_fingerprint():
+    return _FINGERPRINT
 
 
 @njit(inline="always", **_JIT)
 def _shift(s0, c0, x0, e):
-    """sin(x0 + e), cos(x0 + e) from s0 = sin(x0), c0 = cos(x0).
-
-    Rotation by e with Taylor series of sin e, cos e (truncation below 1e-17 for |e| <= 0.25);
-    larger e calls sin/cos.
-    """
+    """sin(x0 + e), cos(x0 + e) from s0 = sin(x0), c0 = cos(x0); |e| > 0.25 calls sin/cos."""
     if abs(e) > 0.25:
         return math.sin(x0 + e), math.cos(x0 + e)
     e2 = e * e
@@ -184,8 +302,12 @@ def _shift(s0, c0, x0, e):
     return s0 * ce + c0 * se, c0 * ce - s0 * se
 
 
+# ============================================================================================
+# (3) Compiled steppers: input checks, RK4 of one ship, batch loops, derivative
+# ============================================================================================
+
 @njit(inline="always", **_JIT)
-def _check_inputs(y, dc, vw, bw):
+def _check_inputs(y, dc, vw, bw, vc, bc, nr):
     """Status code and state component for one ship's inputs, y a 7-tuple (0 when valid)."""
     k = 0
     for yk in y:
@@ -200,43 +322,47 @@ def _check_inputs(y, dc, vw, bw):
         return _BAD_WIND_SPEED, 0
     if not math.isfinite(bw):
         return _BAD_WIND_DIR, 0
+    if not math.isfinite(vc):
+        return _BAD_CURRENT_SPEED, 0
+    if not math.isfinite(bc):
+        return _BAD_CURRENT_DIR, 0
+    if not (math.isfinite(nr) and nr >= _REV_MIN):
+        return _BAD_PROP, 0
     return _OK, 0
 
 
 @njit(**_JIT)
-def _rk4_ship(y, dc, vw, bw, h, substeps):
-    """Advance one ship, y a 7-tuple state, by substeps RK4 steps of h.
+def _rk4_ship(y, dc, vw, bw, vc, bc, nr, model, h, substeps):
+    """Advance one ship, y a 7-tuple state, by substeps RK4 steps of h (inputs held).
 
-    The one stepping routine, called by _step_one (single ship) and by _step_batch.
+    The one stepping routine, called by _step_one (single ship) and by the batch loops.
     Returns (status, state component, new state 7-tuple).
     """
-    code, comp = _check_inputs(y, dc, vw, bw)
+    code, comp = _check_inputs(y, dc, vw, bw, vc, bc, nr)
     if code != _OK:
         return code, comp, y
     y0, y1, y2, y3, y4, y5, y6 = y
     hh = 0.5 * h
     h6 = h / 6.0
-    windy = vw > 0.0
-    wn = vw * math.cos(bw)
-    we = vw * math.sin(bw)
+    sea = _sea_terms(model, vw, bw, vc, bc, nr)
     for _ in range(substeps):
         sp = math.sin(y5)
         cp = math.cos(y5)
         sd = math.sin(y6)
         cd = math.cos(y6)
-        a0, a1, a2, a3, a4, a5, a6 = _rhs(y0, y1, y2, sp, cp, y6, sd, cd, dc, windy, wn, we)
+        a0, a1, a2, a3, a4, a5, a6 = _rhs(y0, y1, y2, sp, cp, y6, sd, cd, dc, sea)
         sp1, cp1 = _shift(sp, cp, y5, hh * a5)
         sd1, cd1 = _shift(sd, cd, y6, hh * a6)
         b0, b1, b2, b3, b4, b5, b6 = _rhs(y0 + hh * a0, y1 + hh * a1, y2 + hh * a2, sp1, cp1,
-                                          y6 + hh * a6, sd1, cd1, dc, windy, wn, we)
+                                          y6 + hh * a6, sd1, cd1, dc, sea)
         sp1, cp1 = _shift(sp, cp, y5, hh * b5)
         sd1, cd1 = _shift(sd, cd, y6, hh * b6)
         c0, c1, c2, c3, c4, c5, c6 = _rhs(y0 + hh * b0, y1 + hh * b1, y2 + hh * b2, sp1, cp1,
-                                          y6 + hh * b6, sd1, cd1, dc, windy, wn, we)
+                                          y6 + hh * b6, sd1, cd1, dc, sea)
         sp1, cp1 = _shift(sp, cp, y5, h * c5)
         sd1, cd1 = _shift(sd, cd, y6, h * c6)
         d0, d1, d2, d3, d4, d5, d6 = _rhs(y0 + h * c0, y1 + h * c1, y2 + h * c2, sp1, cp1,
-                                          y6 + h * c6, sd1, cd1, dc, windy, wn, we)
+                                          y6 + h * c6, sd1, cd1, dc, sea)
         y0 += h6 * (a0 + 2.0 * (b0 + c0) + d0)
         y1 += h6 * (a1 + 2.0 * (b1 + c1) + d1)
         y2 += h6 * (a2 + 2.0 * (b2 + c2) + d2)
@@ -256,85 +382,109 @@ def _rk4_ship(y, dc, vw, bw, h, substeps):
 
 
 @njit(**_JIT)
-def _step_one(s, dc, vw, bw, h, substeps, out):
-    """RK4 for one ship, s and out (7,), scalar command and wind; returns (status, comp)."""
-    code, comp, y = _rk4_ship((s[0], s[1], s[2], s[3], s[4], s[5], s[6]), dc, vw, bw, h,
-                              substeps)
+def _step_one(s, dc, vw, bw, vc, bc, nr, model, h, substeps, out):
+    """RK4 for one ship, s and out (7,), scalar inputs; returns (status, comp)."""
+    code, comp, y = _rk4_ship((s[0], s[1], s[2], s[3], s[4], s[5], s[6]), dc, vw, bw, vc, bc,
+                              nr, model, h, substeps)
     out[0], out[1], out[2], out[3], out[4], out[5], out[6] = y
     return code, comp
 
 
+@njit(inline="always", **_JIT)
+def _at(a, i):
+    """Element i of a per-ship input of length N, or its only element (shared by all ships)."""
+    return a[i] if a.shape[0] > 1 else a[0]
+
+
+@njit(inline="always", **_JIT)
+def _step_row(i, s, dc, vw, bw, vc, bc, nr, model, h, substeps, out):
+    """Advance ship i of the batch s (N, 7) into out; returns (status, comp)."""
+    code, comp, y = _rk4_ship(
+        (s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5], s[i, 6]), _at(dc, i),
+        _at(vw, i), _at(bw, i), _at(vc, i), _at(bc, i), _at(nr, i), model, h, substeps)
+    out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6] = y
+    return code, comp
+
+
 @njit(**_JIT)
-def _step_batch(s, dc, vw, bw, h, substeps, out):
-    """RK4 for every ship of s (N, 7); dc, vw, bw have length 1 (shared) or N.
+def _step_batch(s, dc, vw, bw, vc, bc, nr, model, h, substeps, out):
+    """RK4 for every ship of s (N, 7) on one core; the inputs have length 1 (shared) or N.
 
     Returns (status, ship index, state component) of the first failing ship, status 0 if none.
     """
-    n = s.shape[0]
-    sdc = 0 if dc.shape[0] == 1 else 1
-    svw = 0 if vw.shape[0] == 1 else 1
-    sbw = 0 if bw.shape[0] == 1 else 1
-    for i in range(n):
-        code, comp, y = _rk4_ship((s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5],
-                                   s[i, 6]), dc[i * sdc], vw[i * svw], bw[i * sbw], h, substeps)
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6] = y
+    for i in range(s.shape[0]):
+        code, comp = _step_row(i, s, dc, vw, bw, vc, bc, nr, model, h, substeps, out)
         if code != _OK:
             return code, i, comp
     return _OK, 0, 0
 
 
 @njit(parallel=True, **_JIT)
-def _step_batch_parallel(s, dc, vw, bw, h, substeps, out, codes):
-    """_step_batch over the machine's cores: the same _rk4_ship per ship, so the results are
-    bitwise those of the serial loop. codes (N, 2) receives (status, component) per ship."""
-    n = s.shape[0]
-    sdc = 0 if dc.shape[0] == 1 else 1
-    svw = 0 if vw.shape[0] == 1 else 1
-    sbw = 0 if bw.shape[0] == 1 else 1
-    for i in prange(n):
-        code, comp, y = _rk4_ship((s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5],
-                                   s[i, 6]), dc[i * sdc], vw[i * svw], bw[i * sbw], h, substeps)
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6] = y
-        codes[i, 0] = code
-        codes[i, 1] = comp
+def _step_batch_parallel(s, dc, vw, bw, vc, bc, nr, model, h, substeps, out, codes):
+    """_step_batch over the machine's cores (bitwise the serial result); codes (N, 2)."""
+    for i in prange(s.shape[0]):
+        codes[i, 0], codes[i, 1] = _step_row(i, s, dc, vw, bw, vc, bc, nr, model, h,
+                                             substeps, out)
 
 
 @njit(**_JIT)
-def _deriv_batch(s, dc, vw, bw, out):
-    """Derivative for every ship of s (N, 7) into out; same status convention as above."""
-    n = s.shape[0]
-    sdc = 0 if dc.shape[0] == 1 else 1
-    svw = 0 if vw.shape[0] == 1 else 1
-    sbw = 0 if bw.shape[0] == 1 else 1
-    for i in range(n):
-        d = dc[i * sdc]
-        w = vw[i * svw]
-        b = bw[i * sbw]
+def _deriv_batch(s, dc, vw, bw, vc, bc, nr, model, out):
+    """Derivative for every ship of s (N, 7) into out; same conventions as _step_batch."""
+    for i in range(s.shape[0]):
+        d, w, b, cv, cb, n = _at(dc, i), _at(vw, i), _at(bw, i), _at(vc, i), _at(bc, i), \
+            _at(nr, i)
         code, comp = _check_inputs((s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5],
-                                    s[i, 6]), d, w, b)
+                                    s[i, 6]), d, w, b, cv, cb, n)
         if code != _OK:
             return code, i, comp
         psi = s[i, 5]
         delta = s[i, 6]
         out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6] = _rhs(
             s[i, 0], s[i, 1], s[i, 2], math.sin(psi), math.cos(psi), delta, math.sin(delta),
-            math.cos(delta), d, w > 0.0, w * math.cos(b), w * math.sin(b))
+            math.cos(delta), d, _sea_terms(model, w, b, cv, cb, n))
     return _OK, 0, 0
 
 
+@njit(**_JIT)
+def _wind_force_one(model, u_rw, v_rw):
+    """X_W', Y_W', N_W' of one model for a relative air velocity (u_rw, v_rw) [U_des]."""
+    if model == _PAPER:
+        return _wind_paper(u_rw, v_rw)
+    return _wind_blendermann(u_rw, v_rw)
+
+
 if _compiled_fingerprint() != _FINGERPRINT:  # a cached build holds other constants: rebuild
-    for _f in (_compiled_fingerprint, _rhs, _shift, _check_inputs, _rk4_ship, _step_one,
-               _step_batch, _step_batch_parallel, _deriv_batch):
+    for _f in (_compiled_fingerprint, _rk4_ship, _step_one, _step_batch, _step_batch_parallel,
+               _deriv_batch, _wind_force_one):
         _f.recompile()
 
 
-# --- Python layer ----------------------------------------------------------------------------
+# ============================================================================================
+# (4) Python layer
+# ============================================================================================
+
+_SHARED_ZERO = np.zeros(1)
+_SHARED_ONE = np.ones(1)
+_SHARED_ZERO.flags.writeable = False
+_SHARED_ONE.flags.writeable = False
+_INPUT_NAMES = ("delta_c_rad", "wind_speed_nd", "wind_to_rad", "current_speed_nd",
+                "current_to_rad", "propeller_rps")
+
 
 def _raise(code: int, ship: int, comp: int, state: np.ndarray, params: Tuple) -> None:
     """Turn a kernel status into ModelDomainError / ValueError naming ship and quantity."""
     st = state.reshape(-1, STATE_SIZE)
-    dc, vw, bw = (p[0] if p.shape[0] == 1 else p[ship] for p in params)
+    dc, vw, bw, vc, bc, nr = (p[0] if p.shape[0] == 1 else p[ship] for p in params)
     where = f"ship {ship}"
+    simple = {_BAD_DELTA_C: f"delta_c_rad = {dc!r} is not finite",
+              _BAD_WIND_SPEED: f"wind_speed_nd = {vw!r} must be finite and >= 0",
+              _BAD_WIND_DIR: f"wind_to_rad = {bw!r} is not finite",
+              _BAD_CURRENT_SPEED: f"current_speed_nd = {vc!r} is not finite",
+              _BAD_CURRENT_DIR: f"current_to_rad = {bc!r} is not finite",
+              _BAD_PROP: f"propeller_rps = {nr * c.PROP_REV_S!r} must be finite and >= "
+                         f"{PROP_RPS_MIN}"}
+    if code in simple:
+        raise ValueError(f"{where}: {simple[code]}")
     if code == _BAD_U:
         raise ModelDomainError(
             f"{where}: u_nd = {st[ship, U]!r} <= U_MIN_ND = {U_MIN_ND}; the MMG model is "
@@ -342,12 +492,6 @@ def _raise(code: int, ship: int, comp: int, state: np.ndarray, params: Tuple) ->
     if code == _BAD_STATE:
         raise ModelDomainError(
             f"{where}: state {STATE_NAMES[comp]} = {st[ship, comp]!r} is not finite")
-    if code == _BAD_DELTA_C:
-        raise ValueError(f"{where}: delta_c_rad = {dc!r} is not finite")
-    if code == _BAD_WIND_SPEED:
-        raise ValueError(f"{where}: wind_speed_nd = {vw!r} must be finite and >= 0")
-    if code == _BAD_WIND_DIR:
-        raise ValueError(f"{where}: wind_to_rad = {bw!r} is not finite")
     if code == _BAD_RESULT:
         raise ModelDomainError(
             f"{where}: the step produced a non-finite {STATE_NAMES[comp]} (from u_nd = "
@@ -362,7 +506,9 @@ def _raise(code: int, ship: int, comp: int, state: np.ndarray, params: Tuple) ->
 def _param(x: ArrayOrFloat, n: int, name: str) -> np.ndarray:
     """A float64 1-D array of length 1 (shared) or n from a scalar or an (n,) array."""
     if type(x) is float:
-        return np.array((x,))
+        if x == 0.0:
+            return _SHARED_ZERO
+        return _SHARED_ONE if x == 1.0 else np.array((x,))
     if type(x) is np.ndarray and x.ndim == 1 and x.dtype == _F64 and x.flags.c_contiguous:
         a = x
     else:
@@ -370,6 +516,15 @@ def _param(x: ArrayOrFloat, n: int, name: str) -> np.ndarray:
     if a.shape[0] != 1 and a.shape[0] != n:
         raise ValueError(f"{name} must be a scalar or shape ({n},), got shape {np.shape(x)}")
     return a
+
+
+def _model_code(wind_model: str) -> int:
+    """Kernel code of a wind load model name (ValueError naming the choices)."""
+    try:
+        return WIND_MODELS[wind_model]
+    except (KeyError, TypeError):
+        raise ValueError(f"wind_model must be one of {tuple(WIND_MODELS)}, got "
+                         f"{wind_model!r}") from None
 
 
 def _as_states(state: np.ndarray) -> np.ndarray:
@@ -405,6 +560,18 @@ def _check_step(dt_nd: float, substeps: int) -> Tuple[float, int]:
     return h, substeps
 
 
+def _batch_inputs(n: int, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,
+                  current_to_rad, propeller_rps) -> Tuple[np.ndarray, ...]:
+    """The six per-ship input arrays (length 1 or n); revolutions as n / n_design."""
+    nr = propeller_rps if type(propeller_rps) is float and propeller_rps == c.PROP_REV_S \
+        else np.asarray(propeller_rps, dtype=np.float64) / c.PROP_REV_S
+    return (_param(delta_c_rad, n, "delta_c_rad"), _param(wind_speed_nd, n, "wind_speed_nd"),
+            _param(wind_to_rad, n, "wind_to_rad"),
+            _param(current_speed_nd, n, "current_speed_nd"),
+            _param(current_to_rad, n, "current_to_rad"),
+            _SHARED_ONE if nr is propeller_rps else _param(nr, n, "propeller_rps"))
+
+
 def initial_state(u_nd: float = 1.0, x_L: float = 0.0, y_L: float = 0.0,
                   psi_rad: float = 0.0) -> np.ndarray:
     """State (7,) running straight ahead at ``u_nd`` with v = r = 0 and the rudder at 0."""
@@ -412,20 +579,23 @@ def initial_state(u_nd: float = 1.0, x_L: float = 0.0, y_L: float = 0.0,
 
 
 def derivative_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, wind_speed_nd: ArrayOrFloat = 0.0,
-                  wind_to_rad: ArrayOrFloat = 0.0) -> np.ndarray:
+                  wind_to_rad: ArrayOrFloat = 0.0, *, wind_model: str = "paper",
+                  current_speed_nd: ArrayOrFloat = 0.0, current_to_rad: ArrayOrFloat = 0.0,
+                  propeller_rps: ArrayOrFloat = c.PROP_REV_S) -> np.ndarray:
     """Right-hand side d(state)/dt' of the sheet's MMG equations, for scipy's solve_ivp.
 
     ``state`` (7,) or (N, 7); ``delta_c_rad`` the rudder command (saturated at +-35 deg by the
-    actuator); ``wind_speed_nd`` = V_w / U_des (>= 0; 0 = no wind model); ``wind_to_rad`` the
-    direction the air moves towards (NED, clockwise from north). Returns an array shaped like
-    ``state``. Raises ModelDomainError outside the model's domain.
+    actuator); ``wind_speed_nd`` = V_w / U_des (>= 0); ``wind_to_rad`` the direction the air
+    moves towards (NED, clockwise from north); ``wind_model`` "paper" or "blendermann";
+    ``current_speed_nd`` = V_c / U_des and ``current_to_rad`` the direction it flows to;
+    ``propeller_rps`` the revolutions [rev/s]. Returns an array shaped like ``state``.
+    Raises ModelDomainError outside the model's domain, ValueError for bad inputs.
     """
     s = _as_states(state)
-    n = s.shape[0]
-    params = (_param(delta_c_rad, n, "delta_c_rad"), _param(wind_speed_nd, n, "wind_speed_nd"),
-              _param(wind_to_rad, n, "wind_to_rad"))
+    params = _batch_inputs(s.shape[0], delta_c_rad, wind_speed_nd, wind_to_rad,
+                           current_speed_nd, current_to_rad, propeller_rps)
     out = np.empty_like(s)
-    code, ship, comp = _deriv_batch(s, params[0], params[1], params[2], out)
+    code, ship, comp = _deriv_batch(s, *params, _model_code(wind_model), out)
     if code != _OK:
         _raise(code, ship, comp, s, params)
     return out.reshape(np.shape(state))
@@ -433,57 +603,76 @@ def derivative_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, wind_speed_nd: A
 
 def step_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, dt_nd: float = 0.3,
             wind_speed_nd: ArrayOrFloat = 0.0, wind_to_rad: ArrayOrFloat = 0.0,
-            substeps: int = 3) -> np.ndarray:
+            substeps: int = 3, *, wind_model: str = "paper",
+            current_speed_nd: ArrayOrFloat = 0.0, current_to_rad: ArrayOrFloat = 0.0,
+            propeller_rps: ArrayOrFloat = c.PROP_REV_S) -> np.ndarray:
     """Advance the state by ``dt_nd`` (L / U_des units) with fixed-step RK4.
 
     ``substeps`` RK4 sub-steps of dt_nd / substeps (at most MAX_SUBSTEP_ND); the command
-    ``delta_c_rad`` and the wind (``wind_speed_nd`` = V_w / U_des, ``wind_to_rad`` = direction
-    the air moves towards, NED) are held over the step. ``state`` (7,) takes scalars; (N, 7)
-    takes scalars or (N,) arrays. Returns a new array shaped like ``state``; the input is not
-    modified. Raises ModelDomainError if a ship is (or would end) outside the model's domain
-    (u_nd <= U_MIN_ND, or non-finite), ValueError for a non-finite command or wind.
+    ``delta_c_rad``, the wind (``wind_speed_nd`` = V_w / U_des, ``wind_to_rad`` = direction the
+    air moves towards, NED; load model ``wind_model``), the current (``current_speed_nd`` =
+    V_c / U_des, ``current_to_rad`` = direction it flows to) and ``propeller_rps`` are held
+    over the step. ``state`` (7,) takes scalars; (N, 7) takes scalars or (N,) arrays. Returns a
+    new array shaped like ``state``; the input is not modified. Raises ModelDomainError if a
+    ship is (or would end) outside the model's domain, ValueError for bad inputs.
     """
     if type(substeps) is int and substeps > 0 and 0.0 < dt_nd <= MAX_SUBSTEP_ND * substeps:
         h = dt_nd / substeps
     else:
         h, substeps = _check_step(dt_nd, substeps)
+    model = _PAPER if wind_model == "paper" else _model_code(wind_model)
     if type(state) is np.ndarray and state.shape == _SHAPE1 and state.dtype == _F64:
         # single ship: one compiled call, scalars straight through, one allocation
         try:
             dc = float(delta_c_rad)
             vw = float(wind_speed_nd)
             bw = float(wind_to_rad)
+            vc = float(current_speed_nd)
+            bc = float(current_to_rad)
+            nr = float(propeller_rps) / c.PROP_REV_S       # exactly 1.0 at the design n
         except TypeError:
-            raise ValueError("a (7,) state takes scalar delta_c_rad, wind_speed_nd and "
-                             "wind_to_rad") from None
+            raise ValueError("a (7,) state takes scalar " + ", ".join(_INPUT_NAMES)) from None
         out = np.empty(STATE_SIZE)
-        code, comp = _step_one(state, dc, vw, bw, h, substeps, out)
+        code, comp = _step_one(state, dc, vw, bw, vc, bc, nr, model, h, substeps, out)
         if code != _OK:
-            _raise(code, 0, comp, state, (np.array((dc,)), np.array((vw,)), np.array((bw,))))
+            _raise(code, 0, comp, state,
+                   tuple(np.array((x,)) for x in (dc, vw, bw, vc, bc, nr)))
         return out
     s = _as_states(state)
     n = s.shape[0]
-    params = (_param(delta_c_rad, n, "delta_c_rad"), _param(wind_speed_nd, n, "wind_speed_nd"),
-              _param(wind_to_rad, n, "wind_to_rad"))
+    params = _batch_inputs(n, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,
+                           current_to_rad, propeller_rps)
     out = np.empty_like(s)
     if n >= PARALLEL_MIN_SHIPS:
         codes = np.empty((n, 2), dtype=np.int64)
-        _step_batch_parallel(s, params[0], params[1], params[2], h, substeps, out, codes)
+        _step_batch_parallel(s, *params, model, h, substeps, out, codes)
         bad = np.flatnonzero(codes[:, 0])
         code, ship, comp = (_OK, 0, 0) if bad.size == 0 else \
             (int(codes[bad[0], 0]), int(bad[0]), int(codes[bad[0], 1]))
     else:
-        code, ship, comp = _step_batch(s, params[0], params[1], params[2], h, substeps, out)
+        code, ship, comp = _step_batch(s, *params, model, h, substeps, out)
     if code != _OK:
         _raise(code, ship, comp, s, params)
     return out if s is state else out.reshape(np.shape(state))
 
 
-def wind_from_to_rad(from_rad: ArrayOrFloat) -> ArrayOrFloat:
-    """Direction the wind blows TO from the direction it comes FROM (NED, rad), in [-pi, pi)."""
-    if isinstance(from_rad, (float, int)):
-        return ssa(from_rad + math.pi)
-    return ssa(np.asarray(from_rad, dtype=float) + math.pi)
+def wind_force_nd(u_rw_nd: float, v_rw_nd: float, wind_model: str = "paper"
+                  ) -> Tuple[float, float, float]:
+    """(X_W', Y_W', N_W') of ``wind_model`` for the ship's velocity over ground minus the
+    wind velocity, body frame (u_rw_nd forward, v_rw_nd starboard) [U_des]; the kernel's own
+    function (for tests and reports)."""
+    return _wind_force_one(_model_code(wind_model), float(u_rw_nd), float(v_rw_nd))
+
+
+def steady_surge_nd(propeller_rps: float = c.PROP_REV_S) -> float:
+    """Steady straight-running speed through the water u' [U_des] at ``propeller_rps``
+    (delta = 0, calm): the root of du'/dt' = 0 by bisection on (U_MIN_ND, 3)."""
+    lo, hi = U_MIN_ND * 1.01, 3.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        du = derivative_nd(initial_state(mid), 0.0, propeller_rps=propeller_rps)[U]
+        lo, hi = (mid, hi) if du > 0.0 else (lo, mid)
+    return 0.5 * (lo + hi)
 
 
 _SI_SCALE = np.array([c.U_DES_MPS, c.U_DES_MPS, 1.0 / c.TIME_SCALE_S, c.L_M, c.L_M, 1.0, 1.0])

@@ -33,7 +33,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from kcs_sim.angles import ssa
+from kcs_sim.angles import ssa, wind_from_to_rad
 from kcs_sim.constants import U_DES_MPS
 
 GUST_MODELS = ("none", "gauss_markov", "spectrum")
@@ -50,7 +50,7 @@ class WindSample:
 
     def to_model(self) -> Tuple[float, float]:
         """(wind_speed_nd, wind_to_rad) as :func:`kcs_sim.model.step_nd` takes them."""
-        return self.speed_mps / U_DES_MPS, ssa(self.from_dir_rad + math.pi)
+        return self.speed_mps / U_DES_MPS, wind_from_to_rad(self.from_dir_rad)
 
 
 def norsok_spectrum(f_hz: np.ndarray, u10_mps: float, height_m: float = 10.0) -> np.ndarray:
