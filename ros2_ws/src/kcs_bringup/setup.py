@@ -9,6 +9,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/foxglove', ['foxglove/kcs_layout.json']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -21,6 +22,7 @@ setup(
             'run_scenario = kcs_bringup.scenario_runner:main',
             'compare = kcs_bringup.compare:main',
             'demo = kcs_bringup.demo:main',
+            'foxglove_bridge = kcs_bringup.foxglove_bridge:main',
         ],
     },
 )

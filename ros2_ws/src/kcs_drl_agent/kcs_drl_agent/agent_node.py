@@ -24,7 +24,6 @@ from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
                                 run_node)
 
-TOPIC_AGENT_STATUS = '/kcs/agent/status'
 
 PARAMS = [
     ParamSpec('model', '', 'Policy metadata file (<name>.json beside <name>.safetensors); '
@@ -52,7 +51,7 @@ class AgentNode(Node):
         except (PolicyLoadError, OSError, ValueError) as exc:
             raise StartupError(f"invalid parameter 'model': cannot load policy: {exc}") from None
         self.pub = self.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
-        self.pub_status = self.create_publisher(GuidanceStatus, TOPIC_AGENT_STATUS,
+        self.pub_status = self.create_publisher(GuidanceStatus, m.TOPIC_AGENT_STATUS,
                                                 QOS_HISTORY)
         self.create_subscription(WaypointPath, m.TOPIC_PATH, self._on_path, QOS_LATCHED)
         self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)

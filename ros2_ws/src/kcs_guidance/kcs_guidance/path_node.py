@@ -17,7 +17,6 @@ from kcs_guidance.paths import ScenarioError, list_scenarios, load_scenario
 from kcs_sim import messages as m
 from kcs_sim.node_utils import QOS_LATCHED, ParamSpec, StartupError, declare_parameters, run_node
 
-TOPIC_PATH_ENU = '/kcs/path_enu'
 
 PARAMS = [
     ParamSpec('scenario', 'ellipse_calm',
@@ -56,7 +55,7 @@ class PathNode(Node):
         self.scenario = scenario
         msg = m.waypoint_path_msg(scenario.name, scenario.start_xy_L, scenario.waypoints_L)
         self.pub = self.create_publisher(WaypointPath, m.TOPIC_PATH, QOS_LATCHED)
-        self.pub_enu = self.create_publisher(Path, TOPIC_PATH_ENU, QOS_LATCHED)
+        self.pub_enu = self.create_publisher(Path, m.TOPIC_PATH_ENU, QOS_LATCHED)
         self.pub.publish(msg)
         self.pub_enu.publish(enu_path_msg(msg))
         self.get_logger().info(f"path '{scenario.name}': {len(msg.x_north_m)} waypoints "

@@ -62,7 +62,7 @@ KNOWN_TOPICS = {
 LATCHED_TOPICS = (m.TOPIC_PATH,)
 #: Published TRANSIENT_LOCAL with a deep history (kcs_sim.node_utils.QOS_HISTORY): subscribed
 #: the same way, so that a recorder matched a moment late still gets the whole run.
-HISTORY_TOPICS = (m.TOPIC_STATE, m.TOPIC_GUIDANCE, '/kcs/agent/status')
+HISTORY_TOPICS = (m.TOPIC_STATE,) + m.STATUS_TOPICS
 DISCOVERY_PERIOD_S = 0.5
 HISTORY_DEPTH = 1000
 DEFAULT_TOPICS = ['/kcs/*', m.TOPIC_CLOCK]

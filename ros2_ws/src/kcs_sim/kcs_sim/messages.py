@@ -22,8 +22,16 @@ TOPIC_ODOM = '/kcs/odom'
 TOPIC_RUDDER = '/kcs/rudder_command'
 TOPIC_WIND = '/kcs/wind'
 TOPIC_PATH = '/kcs/path'
+TOPIC_PATH_ENU = '/kcs/path_enu'
 TOPIC_GUIDANCE = '/kcs/guidance'
+TOPIC_AGENT_STATUS = '/kcs/agent/status'
 TOPIC_CLOCK = '/clock'
+#: The GuidanceStatus topic on which each shipped controller (RudderCommand.source) reports its
+#: waypoint progress: the ILOS node for PD-ILOS, the agent for DDPG. A user-written controller
+#: with its own source name has no entry (nothing watches its progress).
+STATUS_TOPIC_OF = {'pd': TOPIC_GUIDANCE, 'ddpg': TOPIC_AGENT_STATUS}
+#: Every status topic of the graph (the recorder keeps their history for late joiners).
+STATUS_TOPICS = (TOPIC_GUIDANCE, TOPIC_AGENT_STATUS)
 FRAME_NED = 'ned'
 FRAME_MAP = 'map'
 FRAME_BASE = 'base_link'
@@ -89,6 +97,22 @@ def state_nd_from_msg(msg) -> np.ndarray:
     return s
 
 
+def enu_yaw_rad(heading_rad: float) -> float:
+    """ENU yaw (counter-clockwise from east) of a NED heading psi (clockwise from north) [rad]."""
+    return ssa(math.pi / 2.0 - float(heading_rad))
+
+
+def enu_pose(x_north_m: float, y_east_m: float, heading_rad: float) -> tuple:
+    """(x_east_m, y_north_m, qz, qw): a NED position and heading as an ENU pose (REP 103).
+
+    NED -> ENU swaps the horizontal axes; the orientation is a yaw about +z (up) of
+    yaw_enu = pi/2 - psi, as the quaternion (0, 0, sin(yaw/2), cos(yaw/2)).
+    """
+    yaw_enu = enu_yaw_rad(heading_rad)
+    return (float(y_east_m), float(x_north_m), math.sin(yaw_enu / 2.0),
+            math.cos(yaw_enu / 2.0))
+
+
 def odometry_msg(state_nd: np.ndarray, time_s: float):
     """nav_msgs/Odometry in ENU (map -> base_link, body FLU) for a prime-II NED state."""
     from nav_msgs.msg import Odometry
@@ -98,12 +122,11 @@ def odometry_msg(state_nd: np.ndarray, time_s: float):
     msg.header.stamp = seconds_to_stamp(time_s)
     msg.header.frame_id = FRAME_MAP
     msg.child_frame_id = FRAME_BASE
-    # NED -> ENU: east, north, up; yaw_enu = pi/2 - psi (counter-clockwise from east).
-    msg.pose.pose.position.x = float(s[Y] * c.L_M)
-    msg.pose.pose.position.y = float(s[X] * c.L_M)
-    yaw_enu = ssa(math.pi / 2.0 - float(s[PSI]))
-    msg.pose.pose.orientation.z = math.sin(yaw_enu / 2.0)
-    msg.pose.pose.orientation.w = math.cos(yaw_enu / 2.0)
+    east, north, qz, qw = enu_pose(float(s[X] * c.L_M), float(s[Y] * c.L_M), float(s[PSI]))
+    msg.pose.pose.position.x = east
+    msg.pose.pose.position.y = north
+    msg.pose.pose.orientation.z = qz
+    msg.pose.pose.orientation.w = qw
     # Body FRD -> FLU: u forward, -v left, -r about up.
     msg.twist.twist.linear.x = float(s[U] * c.U_DES_MPS)
     msg.twist.twist.linear.y = float(-s[V] * c.U_DES_MPS)
