@@ -162,6 +162,9 @@ class FoxgloveClient:
         self._thread.join(10)
 
     def close(self) -> None:
+        """Close with the WebSocket handshake; abort the connection if the server is slow."""
         if self._ws is not None and self._thread.is_alive():
-            asyncio.run_coroutine_threadsafe(self._ws.close(), self._loop).result(10)
-        self._thread.join(10)
+            asyncio.run_coroutine_threadsafe(self._ws.close(), self._loop)
+            self._thread.join(5)
+            if self._thread.is_alive():
+                self.drop()
