@@ -100,3 +100,51 @@ def test_track_restarts_on_reset_and_bad_states_are_ignored():
     assert len(view.track_enu) == 1
     assert view.topic('scene') == '/ship2/kcs/viz/scene'
     assert view.base_frame == 'ship2/base_link'
+
+
+def _layout_topics(layout: dict) -> set:
+    topics = set()
+    for panel_id, cfg in layout['configById'].items():
+        topics |= set(cfg.get('topics', {}))
+        topics |= {p['value'].split('.')[0] for p in cfg.get('paths', [])}
+        if 'topicPath' in cfg:
+            topics.add(cfg['topicPath'])
+    return topics
+
+
+def _layout_fields(layout: dict) -> set:
+    return {p['value'] for cfg in layout['configById'].values() for p in cfg.get('paths', [])}
+
+
+def _panels(node) -> set:
+    if isinstance(node, str):
+        return {node}
+    return _panels(node['first']) | _panels(node['second'])
+
+
+def test_shipped_layouts_name_what_the_bridge_and_the_bags_carry():
+    """What can be checked without the Foxglove app: JSON, panel tree, topics and fields."""
+    import json
+
+    from kcs_bringup import foxglove_core as fc
+    from kcs_interfaces.msg import GuidanceStatus, ShipState
+    from kcs_sim import messages as m
+    from roskit import ROOT
+
+    folder = ROOT / 'ros2_ws/src/kcs_bringup/foxglove'
+    live = json.loads((folder / 'kcs_live.json').read_text())
+    bag = json.loads((folder / 'kcs_bag.json').read_text())
+    for layout in (live, bag):
+        assert _panels(layout['layout']) == set(layout['configById'])
+    view = fc.ShipView()
+    assert _layout_topics(live) == {view.topic(t) for t in ('scene', 'tf', 'series')}
+    assert {f.split('.', 1)[1] for f in _layout_fields(live)} <= \
+        set(fc.SERIES_SCHEMA['properties'])
+    # The bag layout: topics the recorder writes, fields of their messages.
+    assert _layout_topics(bag) <= {m.TOPIC_ODOM, m.TOPIC_PATH_ENU, m.TOPIC_STATE,
+                                   *m.STATUS_TOPICS}
+    fields = {m.TOPIC_STATE: ShipState.get_fields_and_field_types(),
+              **{t: GuidanceStatus.get_fields_and_field_types() for t in m.STATUS_TOPICS}}
+    for path in _layout_fields(bag):
+        topic, name = path.split('.', 1)
+        assert name in fields[topic], path

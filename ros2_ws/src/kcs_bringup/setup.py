@@ -9,7 +9,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/foxglove', ['foxglove/kcs_layout.json']),
+        ('share/' + package_name + '/foxglove',
+         ['foxglove/kcs_live.json', 'foxglove/kcs_bag.json']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -9,7 +9,7 @@ simulation's: the server has the `time` capability and broadcasts /clock, and ea
 logged at the simulation time of the state it shows. The server binds to 127.0.0.1 unless
 `host` says otherwise, and says so at start; a port in use stops the node at start with the
 port named (exit 2). Open it in Foxglove with "Open connection" -> ws://127.0.0.1:8765 and the
-layout `share/kcs_bringup/foxglove/kcs_layout.json` (docs/foxglove.md).
+layout `ros2_ws/src/kcs_bringup/foxglove/kcs_live.json` (docs/foxglove.md).
 """
 from __future__ import annotations
 
