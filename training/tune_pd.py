@@ -2,6 +2,8 @@
 
     python -m training.tune_pd [--config training/configs/ddpg_paper.yaml] [--trials 300]
         [--seed 0] [--rudder-budget-deg X | --policy PATH] [--out training/configs/pd_tuned.yaml]
+    python -m training.tune_pd --frontier-budgets-deg 3 4 5 6 8 10
+        [--frontier-out training/configs/pd_frontier.yaml]
 
 Seeded random search (the paper's setting is always trial 0) on the validation paths of the
 config (``validation`` section: seeded random multi-waypoint paths, calm; never the ellipse or
@@ -14,6 +16,10 @@ mean |rudder| of the DDPG policy (``--policy``, default the shipped one) on the 
 Search ranges: kp U[1, 6], kd U[1, 12], lookahead_L U[1, 4], kappa U[0, 0.4],
 switch_radius_L U[0.75, 3] (and below the shortest segment). Writes the best config
 (``pd_ilos``: PDILOSConfig fields) and the search record to ``--out``.
+
+Frontier (``--frontier-budgets-deg``): the same search once, then the best trial at each
+budget (:func:`frontier`), written to ``--frontier-out``; ``python -m training.benchmark``
+draws it as the PD-ILOS effort/error frontier on the held-out suite.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from training.validation import run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_FRONTIER = REPO_ROOT / "training" / "configs" / "pd_frontier.yaml"
 RANGES = {"kp": (1.0, 6.0), "kd": (1.0, 12.0), "lookahead_L": (1.0, 4.0),
           "kappa": (0.0, 0.4), "switch_radius_L": (0.75, 3.0)}
 
@@ -53,11 +60,16 @@ def score(res: dict[str, Any], budget_deg: float) -> float:
     return res["rms_cte_L"] + max(0.0, res["mean_abs_rudder_deg"] - budget_deg)
 
 
-def tune(paths, trials: int, seed: int, budget_deg: float) -> dict[str, Any]:
+def search(paths, trials: int, seed: int) -> list[dict[str, Any]]:
+    """The seeded random search: one row per trial (trial 0 = the paper's setting).
+
+    Each row: the trial's parameters, its mean RMS cte [L] and mean |rudder| [deg] on
+    ``paths``, whether every path completed, and its PDILOSConfig (``config``). The rows do
+    not depend on any budget, so one search serves every budget (:func:`pick`, :func:`frontier`).
+    """
     rng = np.random.default_rng(seed)
     shortest = min(float(np.min(np.hypot(*np.diff(sc.polyline_L, axis=0).T))) for sc in paths)
     record = []
-    best = None
     for t in range(trials):
         if t == 0:
             params = {k: getattr(PDILOSConfig(), k) for k in RANGES}
@@ -66,14 +78,63 @@ def tune(paths, trials: int, seed: int, budget_deg: float) -> dict[str, Any]:
             params["switch_radius_L"] = min(params["switch_radius_L"], 0.9 * shortest)
         cfg = PDILOSConfig(**params)
         res = run_paths(lambda: PDILOSController(cfg), paths)
-        s = score(res, budget_deg)
-        row = {"trial": t, **{k: round(v, 4) for k, v in params.items()},
-               "rms_cte_L": res["rms_cte_L"], "mean_abs_rudder_deg": res["mean_abs_rudder_deg"],
-               "all_completed": res["all_completed"], "score": s}
-        record.append(row)
+        record.append({"trial": t, **{k: round(v, 4) for k, v in params.items()},
+                       "rms_cte_L": res["rms_cte_L"],
+                       "mean_abs_rudder_deg": res["mean_abs_rudder_deg"],
+                       "all_completed": res["all_completed"], "config": asdict(cfg)})
+    return record
+
+
+def pick(record: list[dict[str, Any]], budget_deg: float) -> dict[str, Any]:
+    """The first trial of lowest :func:`score` at ``budget_deg`` (the row, with its score)."""
+    best = None
+    for row in record:
+        s = score(row, budget_deg)
         if best is None or s < best["score"]:
-            best = dict(row, config=asdict(cfg))
-    return {"best": best, "record": record}
+            best = dict(row, score=s)
+    return best
+
+
+def tune(paths, trials: int, seed: int, budget_deg: float) -> dict[str, Any]:
+    """Search and pick at one budget: {"best": row with config, "record": rows}."""
+    record = search(paths, trials, seed)
+    best = pick(record, budget_deg)
+    rows = [dict({k: v for k, v in r.items() if k != "config"}, score=score(r, budget_deg))
+            for r in record]
+    return {"best": best, "record": rows}
+
+
+def frontier(record: list[dict[str, Any]], budgets_deg: list[float]) -> list[dict[str, Any]]:
+    """PD-ILOS tuned at each rudder budget (one search, :func:`pick` per budget).
+
+    Returns one entry per budget: budget_deg, trial, validation rms_cte_L and
+    mean_abs_rudder_deg, and ``pd_ilos`` (PDILOSConfig fields).
+    """
+    out = []
+    for b in budgets_deg:
+        best = pick(record, float(b))
+        out.append({"budget_deg": float(b), "trial": best["trial"],
+                    "val_rms_cte_L": best["rms_cte_L"],
+                    "val_mean_abs_rudder_deg": best["mean_abs_rudder_deg"],
+                    "pd_ilos": best["config"]})
+    return out
+
+
+def write_frontier(paths, cfg, trials: int, seed: int, budgets_deg: list[float],
+                   out: Path) -> int:
+    """Search once on the validation paths, write the PD-ILOS frontier YAML to ``out``."""
+    t0 = time.perf_counter()
+    points = frontier(search(paths, trials, seed), budgets_deg)
+    doc = {"description": "PD-ILOS tuned at several mean |rudder| budgets by python -m "
+                          "training.tune_pd --frontier-budgets-deg (one seeded random search on "
+                          "the validation paths of the config; never the held-out benchmark)",
+           "search": {"trials": trials, "seed": seed, "ranges": RANGES,
+                      "validation": asdict(cfg.validation),
+                      "wall_s": round(time.perf_counter() - t0, 1)},
+           "frontier": points}
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    print(json.dumps([{k: v for k, v in p.items() if k != "pd_ilos"} for p in points], indent=2))
+    return 0
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -85,10 +146,17 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--rudder-budget-deg", type=float, default=None)
     ap.add_argument("--policy", default=None, help="DDPG policy giving the rudder budget")
     ap.add_argument("--out", default=str(REPO_ROOT / "training/configs/pd_tuned.yaml"))
+    ap.add_argument("--frontier-budgets-deg", type=float, nargs="+", default=None,
+                    help="tune at each of these mean |rudder| budgets instead (one search) and "
+                         "write the frontier to --frontier-out")
+    ap.add_argument("--frontier-out", default=str(DEFAULT_FRONTIER))
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     cfg = load_config(args.config)
     paths = validation_paths(cfg.validation)
+    if args.frontier_budgets_deg:
+        return write_frontier(paths, cfg, args.trials, args.seed, args.frontier_budgets_deg,
+                              Path(args.frontier_out))
     budget = args.rudder_budget_deg
     ddpg_val = None
     if budget is None:

@@ -1,0 +1,106 @@
+"""The held-out benchmark: its suite is disjoint from training, selection and tuning; the
+verdict and frontier logic; the tune_pd refactor (one search, a pick per budget)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from training.config import ValidationConfig, load_config
+from training.heldout import (HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite,
+                              polyline_from_turns, seeds_in_use)
+from training.validation import validation_paths
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_heldout_seeds_are_disjoint_from_every_training_selection_and_tuning_seed():
+    used = seeds_in_use()
+    assert 0 in used["training_and_selection"] and ValidationConfig.seed in \
+        used["training_and_selection"]
+    assert ValidationConfig.seed + 1 in used["training_and_selection"]
+    for use, seeds in used.items():
+        assert not seeds & set(HELDOUT_SEEDS.values()), use
+    check_heldout()
+
+
+def test_a_config_reusing_a_heldout_seed_is_refused(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml.safe_dump({"seed": 1, "validation": {"seed": HELDOUT_SEEDS["random"]}}))
+    with pytest.raises(ValueError, match="held-out seed"):
+        check_heldout([f])
+
+
+def test_no_heldout_path_is_a_validation_path():
+    val = []
+    for cfg_file in sorted((ROOT / "training" / "configs").glob("ddpg_*.yaml")):
+        val += [sc.waypoints_L for sc in validation_paths(load_config(cfg_file).validation)]
+    suite = heldout_suite()
+    for _, sc in suite:
+        for wp in val:
+            assert not (wp.shape == sc.waypoints_L.shape and np.allclose(wp, sc.waypoints_L))
+
+
+def test_suite_has_every_kind_and_is_deterministic():
+    a, b = heldout_suite(), heldout_suite()
+    assert [k for k, _ in a] == [k for k, _ in b]
+    assert all(np.array_equal(x.waypoints_L, y.waypoints_L) for (_, x), (_, y) in zip(a, b))
+    assert set(k for k, _ in a) == set(KINDS)
+    # sharp corners turn 90..150 deg at every intermediate waypoint
+    for kind, sc in a:
+        if kind == "sharp_corners":
+            d = np.diff(sc.polyline_L, axis=0)
+            h = np.arctan2(d[:, 1], d[:, 0])
+            turn = np.degrees(np.abs(np.angle(np.exp(1j * np.diff(h)))))
+            assert turn.min() >= 90 - 1e-9 and turn.max() <= 150 + 1e-9
+
+
+def test_polyline_from_turns_u_turn_comes_back():
+    wp = polyline_from_turns(0.0, [np.pi / 2, np.pi / 2], [10.0, 4.0, 10.0])
+    np.testing.assert_allclose(wp[-1], [0.0, 4.0], atol=1e-12)
+
+
+def _row(cond, name, group, kind, rms, rudder, done=24):
+    return {"condition": cond, "controller": name, "group": group, "kind": kind,
+            "seed": None, "rms_cte_L": rms, "mean_abs_rudder_deg": rudder,
+            "n_completed": done, "rudder_rate_rms_deg_s": 0.0}
+
+
+def test_verdict_needs_every_seed_in_every_condition():
+    from training.benchmark import verdict
+    rows = []
+    for cond in ("calm", "wind"):
+        rows += [_row(cond, "pd_tuned", "pd_tuned", "pd", 0.3, 8.0)]
+        rows += [_row(cond, f"x_s{k}", "x", "learned", 0.2, 7.9) for k in range(3)]
+    assert verdict(rows)["moonshot"]
+    rows[-1]["mean_abs_rudder_deg"] = 8.1          # one seed uses more rudder in wind
+    v = verdict(rows)
+    assert not v["moonshot"]
+    assert v["groups"]["x"]["conditions"]["wind"]["seeds_beating_reference"] == 2
+    rows[-1]["mean_abs_rudder_deg"] = 7.9
+    rows[-1]["n_completed"] = 23                   # fewer paths completed is no win
+    assert not verdict(rows)["moonshot"]
+    assert not verdict([r for r in rows if r["controller"] != "x_s2"])["moonshot"]  # 2 seeds
+
+
+def test_frontier_points_are_non_dominated():
+    from training.benchmark import dominated_by_pd, pd_frontier_points
+    rows = [_row("c", "a", "pd", "pd", 0.5, 5.0), _row("c", "b", "f", "pd_frontier", 0.4, 6.0),
+            _row("c", "d", "f", "pd_frontier", 0.45, 7.0), _row("c", "e", "f", "pd_frontier",
+                                                                   0.3, 8.0)]
+    assert [r["controller"] for r in pd_frontier_points(rows)] == ["a", "b", "e"]
+    assert dominated_by_pd(_row("c", "l", "l", "learned", 0.42, 6.5), rows)
+    assert not dominated_by_pd(_row("c", "l", "l", "learned", 0.35, 6.5), rows)
+
+
+def test_tune_is_search_then_pick_and_the_frontier_reuses_one_search():
+    from training.tune_pd import frontier, pick, search, tune
+    paths = validation_paths(ValidationConfig(n_paths=1, n_waypoints=3))
+    record = search(paths, 4, seed=3)
+    out = tune(paths, 4, 3, 5.0)
+    assert out["best"]["trial"] == pick(record, 5.0)["trial"]
+    assert out["best"]["config"] == pick(record, 5.0)["config"]
+    f = frontier(record, [0.0, 100.0])
+    assert f[1]["val_rms_cte_L"] == min(r["rms_cte_L"] for r in record if r["all_completed"])
+    # budget 0 minimises rms + rudder, budget 100 rms alone: the first uses no more rudder
+    assert f[0]["val_mean_abs_rudder_deg"] <= f[1]["val_mean_abs_rudder_deg"]

@@ -1,0 +1,417 @@
+"""The honest benchmark: every controller on the held-out path suite, calm and in wind.
+
+    python -m training.benchmark [--out-dir docs/benchmark] [--frontier FILE]
+        [--learned NAME=POLICY.json[,POLICY.json...] ...] [--no-discover]
+
+Suite: :mod:`training.heldout` (sharp corners, U-turns, long gentle curves, random
+multi-waypoint paths, the paper's ellipse and eight; 24 paths from seeds disjoint from
+training, validation/selection and PD tuning). Conditions: calm and the scenario wind
+(``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's wind model). No named sea states
+exist in ``kcs_sim`` yet; :data:`CONDITIONS` is where they go.
+
+Controllers: ``pd`` (paper), ``pd_tuned`` (training/configs/pd_tuned.yaml), the PD-ILOS
+frontier (``--frontier``, written by ``python -m training.tune_pd --frontier-budgets-deg``:
+tuned on the validation paths at several rudder budgets), ``ddpg`` (the shipped policy), and
+learned groups of several seeds: by default every ``training/runs/<name>_s<k>/
+policy_best.json``, grouped by ``<name>``; ``--learned`` adds groups.
+
+Per controller and condition: mean over the suite's paths of the RMS cross-track error [L],
+of the mean |rudder| [deg] and of the RMS rudder rate [deg/s], the paths completed, and the
+mean RMS error per kind; per learned group the mean, standard deviation (ddof 0), min and max
+over its seeds. Writes ``benchmark.json``, ``benchmark.md`` and ``pareto.png`` (RMS error
+against mean |rudder|, the PD frontier as a line) to ``--out-dir`` and prints the table and
+the moonshot verdict: a learned group whose every seed (3 or more) has a lower mean RMS error
+than ``pd_tuned`` at no more mean |rudder| and completes at least as many paths, in every
+condition; and, per seed, whether any PD-ILOS point (paper, tuned, frontier) dominates it.
+``ddpg`` (the shipped policy) is one of the ``ddpg_paper`` seeds (s0's selected snapshot).
+"""
+
+from __future__ import annotations
+
+if __package__ in (None, ""):  # started as a file path: the modules import each other as a package
+    import sys
+    print("run this as a module from the repository root: python -m training.benchmark",
+          file=sys.stderr)
+    sys.exit(2)
+
+import argparse
+import dataclasses
+import json
+import math
+import re
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+import torch
+import yaml
+
+from kcs_drl_agent.controller import DDPGController
+from kcs_drl_agent.policy import PolicyLoadError
+from kcs_guidance.controllers import PDILOSConfig, PDILOSController
+from kcs_guidance.paths import Scenario, load_scenario
+from training.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
+from training.validation import run_paths
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = REPO_ROOT / "docs" / "benchmark"
+DEFAULT_FRONTIER = REPO_ROOT / "training" / "configs" / "pd_frontier.yaml"
+DEFAULT_PD_TUNED = REPO_ROOT / "training" / "configs" / "pd_tuned.yaml"
+RUNS_DIR = REPO_ROOT / "training" / "runs"
+SUMMARY_KEYS = ("n_completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
+                "rudder_rate_rms_deg_s")
+MIN_SEEDS = 3
+
+
+def _scenario_wind() -> dict[str, Any]:
+    sc = load_scenario("ellipse_wind")
+    return {"name": f"wind_{sc.wind_speed_mps:g}mps_from{sc.wind_from_deg:03.0f}",
+            "wind_speed_mps": sc.wind_speed_mps, "wind_from_deg": sc.wind_from_deg,
+            "source": "kcs_guidance scenario ellipse_wind.yaml (paper wind model)"}
+
+
+#: the sea conditions of the suite: calm and the scenario wind (no named sea states yet)
+CONDITIONS: tuple[Callable[[], dict[str, Any]], ...] = (
+    lambda: {"name": "calm", "wind_speed_mps": 0.0, "wind_from_deg": 0.0, "source": "calm"},
+    _scenario_wind)
+
+
+@dataclass
+class Entry:
+    """One controller of the benchmark: ``group`` collects the seeds of a learned variant."""
+
+    label: str
+    group: str
+    kind: str                   # "pd", "pd_frontier" or "learned"
+    factory: Callable[[], Any]
+    seed: Optional[int] = None
+    source: str = ""
+
+
+def in_condition(sc: Scenario, cond: dict[str, Any]) -> Scenario:
+    """The scenario with the condition's wind (speed m/s, direction FROM deg)."""
+    return dataclasses.replace(sc, wind_speed_mps=float(cond["wind_speed_mps"]),
+                               wind_from_deg=float(cond["wind_from_deg"]))
+
+
+def _pd_entry(label: str, group: str, kind: str, cfg: PDILOSConfig, source: str) -> Entry:
+    def make():
+        c = PDILOSController(cfg)
+        c.name = label
+        return c
+    return Entry(label, group, kind, make, source=source)
+
+
+def policy_entry(label: str, group: str, path: str | Path) -> Entry:
+    """A learned controller from a policy file (``DDPGController.from_file``)."""
+    proto = DDPGController.from_file(path)
+    seed = proto.metadata.get("training", {}).get("seed", proto.metadata.get(
+        "config", {}).get("seed"))
+
+    def make():
+        c = DDPGController(proto.actor, proto.spec, proto.metadata)
+        c.name = label
+        return c
+    return Entry(label, group, "learned", make, seed=seed, source=str(path))
+
+
+def discover_runs(runs_dir: Path = RUNS_DIR) -> dict[str, list[Path]]:
+    """``<name>_s<k>/policy_best.json`` under ``runs_dir``, grouped by name, seeds sorted."""
+    groups: dict[str, list[tuple[int, Path]]] = {}
+    for p in sorted(runs_dir.glob("*_s*/policy_best.json")):
+        m = re.fullmatch(r"(.+)_s(\d+)", p.parent.name)
+        if m:
+            groups.setdefault(m.group(1), []).append((int(m.group(2)), p))
+    return {g: [p for _, p in sorted(v)] for g, v in groups.items()}
+
+
+def load_frontier(path: Path) -> list[dict[str, Any]]:
+    """Frontier points of ``tune_pd --frontier-budgets-deg``, one per distinct trial."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+        points = doc["frontier"]
+        seen, out = set(), []
+        for p in points:
+            if p["trial"] not in seen:
+                seen.add(p["trial"])
+                out.append(dict(p, config=PDILOSConfig(**p["pd_ilos"])))
+        return out
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path}: cannot read the PD-ILOS frontier ({exc}); run python -m "
+                         "training.tune_pd --frontier-budgets-deg 4.5 4.75 5.5 6 8") from exc
+
+
+def build_entries(frontier_file: Optional[Path], learned: dict[str, list[str]],
+                  discover: bool) -> list[Entry]:
+    """pd, pd_tuned, the frontier, the shipped ddpg and the learned groups."""
+    from training.evaluate import load_pd_tuned
+    out = [_pd_entry("pd", "pd", "pd", PDILOSConfig(), "PDILOSConfig() (paper)"),
+           _pd_entry("pd_tuned", "pd_tuned", "pd",
+                     load_pd_tuned(DEFAULT_PD_TUNED), str(DEFAULT_PD_TUNED))]
+    if frontier_file is not None:
+        for p in load_frontier(frontier_file):
+            label = f"pd_frontier_b{p['budget_deg']:g}"
+            out.append(_pd_entry(label, "pd_frontier", "pd_frontier", p["config"],
+                                 f"{frontier_file} trial {p['trial']}"))
+    out.append(policy_entry("ddpg", "ddpg", DDPGController.from_file().source))
+    groups = discover_runs() if discover else {}
+    groups.update({k: [Path(p) for p in v] for k, v in learned.items()})
+    for group, paths in groups.items():
+        for i, p in enumerate(paths):
+            e = policy_entry(f"{group}#{i}", group, p)
+            e.label = f"{group}_s{e.seed}" if e.seed is not None else e.label
+            out.append(e)
+    return out
+
+
+def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
+    """Suite means from ``run_paths`` plus the mean RMS error and |rudder| per kind."""
+    row = {k: res[k] for k in SUMMARY_KEYS}
+    row["n_paths"] = len(res["paths"])
+    by_kind: dict[str, dict[str, float]] = {}
+    for kind in dict.fromkeys(kinds):
+        rows = [r for r, k in zip(res["paths"], kinds) if k == kind]
+        by_kind[kind] = {"rms_cte_L": float(np.mean([r["rms_cte_L"] for r in rows])),
+                         "mean_abs_rudder_deg": float(np.mean([r["mean_abs_rudder_deg"]
+                                                               for r in rows])),
+                         "n_completed": int(sum(bool(r.get("completed")) for r in rows)),
+                         "n_paths": len(rows)}
+    row["by_kind"] = by_kind
+    return row
+
+
+def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
+              suite: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
+    """One row per condition and controller (suite means, see :func:`summarize`)."""
+    kinds = [k for k, _ in suite]
+    rows = []
+    for cond in conditions:
+        scen = [in_condition(sc, cond) for _, sc in suite]
+        for e in entries:
+            res = run_paths(e.factory, scen)
+            rows.append({"condition": cond["name"], "controller": e.label, "group": e.group,
+                         "kind": e.kind, "seed": e.seed, **summarize(res, kinds)})
+    return rows
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    return {"mean": float(a.mean()), "std": float(a.std()), "min": float(a.min()),
+            "max": float(a.max())}
+
+
+def group_stats(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per learned group and condition: mean/std/min/max over seeds of the suite means."""
+    out = []
+    keys = dict.fromkeys((r["condition"], r["group"]) for r in rows if r["kind"] == "learned")
+    for cond, group in keys:
+        rs = [r for r in rows if r["condition"] == cond and r["group"] == group]
+        out.append({"condition": cond, "group": group, "n_seeds": len(rs),
+                    "seeds": [r["seed"] for r in rs],
+                    **{k: _stats([r[k] for r in rs]) for k in
+                       ("rms_cte_L", "mean_abs_rudder_deg", "rudder_rate_rms_deg_s",
+                        "n_completed")}})
+    return out
+
+
+def dominated_by_pd(row: dict[str, Any], pd_rows: list[dict[str, Any]]) -> bool:
+    """True when some PD-ILOS (paper, tuned or frontier) row has no more mean |rudder| and no
+    more RMS error than ``row`` (same condition)."""
+    return any(p["mean_abs_rudder_deg"] <= row["mean_abs_rudder_deg"]
+               and p["rms_cte_L"] <= row["rms_cte_L"] for p in pd_rows)
+
+
+def pd_frontier_points(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The non-dominated PD-ILOS rows of one condition, by increasing mean |rudder|."""
+    out: list[dict[str, Any]] = []
+    for r in sorted((r for r in rows if r["kind"] != "learned"),
+                    key=lambda r: (r["mean_abs_rudder_deg"], r["rms_cte_L"])):
+        if not out or r["rms_cte_L"] < out[-1]["rms_cte_L"]:
+            out.append(r)
+    return out
+
+
+def beats(row: dict[str, Any], ref: dict[str, Any]) -> bool:
+    """Lower mean RMS error at no more mean |rudder|, completing at least as many paths."""
+    return (row["rms_cte_L"] < ref["rms_cte_L"]
+            and row["mean_abs_rudder_deg"] <= ref["mean_abs_rudder_deg"]
+            and row["n_completed"] >= ref["n_completed"])
+
+
+def verdict(rows: list[dict[str, Any]], reference: str = "pd_tuned") -> dict[str, Any]:
+    """The moonshot test per learned group (see the module doc) and its frontier check."""
+    conds = list(dict.fromkeys(r["condition"] for r in rows))
+    out: dict[str, Any] = {"reference": reference, "min_seeds": MIN_SEEDS, "groups": {}}
+    for group in dict.fromkeys(r["group"] for r in rows if r["kind"] == "learned"):
+        per_cond = {}
+        for cond in conds:
+            ref = next(r for r in rows if r["condition"] == cond and r["controller"] == reference)
+            pds = [r for r in rows if r["condition"] == cond and r["kind"] != "learned"]
+            seeds = [r for r in rows if r["condition"] == cond and r["group"] == group]
+            per_cond[cond] = {
+                "seeds_beating_reference": sum(beats(r, ref) for r in seeds),
+                "seeds_not_dominated_by_pd": sum(not dominated_by_pd(r, pds) for r in seeds),
+                "n_seeds": len(seeds)}
+        n = min(c["n_seeds"] for c in per_cond.values())
+        passed = n >= MIN_SEEDS and all(c["seeds_beating_reference"] == c["n_seeds"]
+                                        for c in per_cond.values())
+        out["groups"][group] = {"conditions": per_cond, "n_seeds": n, "moonshot": passed}
+    out["moonshot"] = any(g["moonshot"] for g in out["groups"].values())
+    return out
+
+
+def verdict_lines(v: dict[str, Any]) -> list[str]:
+    """The verdict in words, one line per learned group and a final line."""
+    lines = []
+    for group, g in v["groups"].items():
+        parts = [f"{c}: {d['seeds_beating_reference']}/{d['n_seeds']} seeds beat "
+                 f"{v['reference']} at no more rudder, {d['seeds_not_dominated_by_pd']}/"
+                 f"{d['n_seeds']} off the PD frontier" for c, d in g["conditions"].items()]
+        note = "" if g["n_seeds"] >= v["min_seeds"] else f" (fewer than {v['min_seeds']} seeds)"
+        lines.append(f"{group}{note}: " + "; ".join(parts)
+                     + (" -> MOONSHOT MET" if g["moonshot"] else " -> not met"))
+    lines.append("moonshot (a learned group below tuned PD-ILOS at no more rudder, in calm and "
+                 f"each condition, {v['min_seeds']}/{v['min_seeds']} seeds or more): "
+                 + ("MET" if v["moonshot"] else "NOT MET"))
+    return lines
+
+
+def _fmt_stat(s: dict[str, float], fmt: str) -> str:
+    return f"{fmt.format(s['mean'])} ± {fmt.format(s['std'])}"
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The benchmark tables (one per condition), the seed groups and the verdict."""
+    lines = []
+    for cond in result["conditions"]:
+        c = cond["name"]
+        lines += [f"\n### {c}\n", "| controller | seed | completed | rms cte [L] | mean abs "
+                  "rudder [deg] | rudder rate rms [deg/s] | " +
+                  " | ".join(f"{k} rms [L]" for k in KINDS) + " |",
+                  "|---|---|---|---|---|---|" + "---|" * len(KINDS)]
+        for r in (r for r in result["rows"] if r["condition"] == c):
+            lines.append(
+                f"| {r['controller']} | {'-' if r['seed'] is None else r['seed']} | "
+                f"{r['n_completed']}/{r['n_paths']} | {r['rms_cte_L']:.3f} | "
+                f"{r['mean_abs_rudder_deg']:.2f} | {r['rudder_rate_rms_deg_s']:.3f} | "
+                + " | ".join(f"{r['by_kind'][k]['rms_cte_L']:.3f}" for k in KINDS) + " |")
+        groups = [g for g in result["groups"] if g["condition"] == c]
+        if groups:
+            lines += ["", "| learned group | seeds | rms cte [L] mean ± std (min-max) | mean abs "
+                      "rudder [deg] mean ± std | completed mean |", "|---|---|---|---|---|"]
+            for g in groups:
+                rms = g["rms_cte_L"]
+                lines.append(f"| {g['group']} | {g['n_seeds']} | {_fmt_stat(rms, '{:.3f}')} "
+                             f"({rms['min']:.3f}-{rms['max']:.3f}) | "
+                             f"{_fmt_stat(g['mean_abs_rudder_deg'], '{:.2f}')} | "
+                             f"{g['n_completed']['mean']:.1f} |")
+    lines += ["", "Verdict:", ""] + [f"- {s}" for s in verdict_lines(result["verdict"])]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def pareto_plot(result: dict[str, Any], path: Path) -> None:
+    """RMS cte against mean |rudder| per condition: PD points, PD frontier line, learned
+    seeds (small markers) and group means with their seed spread (error bars)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    conds = [c["name"] for c in result["conditions"]]
+    fig, axes = plt.subplots(1, len(conds), figsize=(6.5 * len(conds), 5.2), squeeze=False)
+    for ax, c in zip(axes[0], conds):
+        rows = [r for r in result["rows"] if r["condition"] == c]
+        fr = pd_frontier_points(rows)
+        ax.step([r["mean_abs_rudder_deg"] for r in fr], [r["rms_cte_L"] for r in fr], "-",
+                where="post", color="0.5", lw=1.2,
+                label="PD-ILOS frontier (non-dominated PD points)")
+        for r in (r for r in rows if r["kind"] != "learned"):
+            tuned = r["group"] == "pd_frontier"
+            ax.plot(r["mean_abs_rudder_deg"], r["rms_cte_L"], "o" if tuned else "s",
+                    color="0.45" if tuned else "k", ms=5 if tuned else 6)
+            ax.annotate(r["controller"].replace("pd_frontier_b", "b=") if tuned else
+                        r["controller"], (r["mean_abs_rudder_deg"], r["rms_cte_L"]),
+                        textcoords="offset points", xytext=(5, 4), fontsize=7)
+        for i, g in enumerate(x for x in result["groups"] if x["condition"] == c):
+            col = f"C{i}"
+            seeds = [r for r in rows if r["group"] == g["group"]]
+            ax.plot([r["mean_abs_rudder_deg"] for r in seeds], [r["rms_cte_L"] for r in seeds],
+                    ".", color=col, alpha=0.6)
+            ax.errorbar(g["mean_abs_rudder_deg"]["mean"], g["rms_cte_L"]["mean"],
+                        xerr=g["mean_abs_rudder_deg"]["std"], yerr=g["rms_cte_L"]["std"],
+                        fmt="D", color=col, capsize=3,
+                        label=f"{g['group']} ({g['n_seeds']} seed{'s' * (g['n_seeds'] > 1)})")
+        ax.set_xlabel("mean |rudder| [deg] (held-out suite mean)")
+        ax.set_ylabel("RMS cross-track error [L] (held-out suite mean)")
+        ax.set_title(f"held-out suite, {c}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None
+              ) -> dict[str, Any]:
+    """The benchmark result dict (``benchmark.json``)."""
+    torch.set_num_threads(1)
+    suite = heldout_suite() if suite is None else suite
+    conditions = [f() for f in CONDITIONS]
+    t0 = time.perf_counter()
+    rows = run_suite(entries, conditions, suite)
+    return {"suite": [{"name": sc.name, "kind": k, "n_waypoints": len(sc.waypoints_L),
+                       "length_L": round(sc.length_L, 3)} for k, sc in suite],
+            "heldout_seeds": HELDOUT_SEEDS, "conditions": conditions,
+            "sea_states": "none in kcs_sim yet: calm and the scenario wind only",
+            "controllers": [{"label": e.label, "group": e.group, "kind": e.kind,
+                             "seed": e.seed, "source": e.source} for e in entries],
+            "rows": rows, "groups": group_stats(rows), "verdict": verdict(rows),
+            "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def _parse_learned(items: Sequence[str]) -> dict[str, list[str]]:
+    out = {}
+    for item in items:
+        name, sep, files = item.partition("=")
+        if not sep or not name or not files:
+            raise ValueError(f"--learned {item!r}: expected NAME=POLICY.json[,POLICY.json...]")
+        out[name] = files.split(",")
+    return out
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m training.benchmark", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out-dir", default=str(DEFAULT_OUT))
+    ap.add_argument("--frontier", default=str(DEFAULT_FRONTIER),
+                    help="PD-ILOS frontier YAML (tune_pd --frontier-budgets-deg); 'none' skips")
+    ap.add_argument("--learned", nargs="*", default=[],
+                    help="extra learned groups NAME=POLICY.json[,POLICY.json...]")
+    ap.add_argument("--no-discover", action="store_true",
+                    help="do not add the training/runs/<name>_s<k>/policy_best.json groups")
+    args = ap.parse_args(argv)
+    try:
+        check_heldout()
+        frontier = None if args.frontier == "none" else Path(args.frontier)
+        entries = build_entries(frontier, _parse_learned(args.learned), not args.no_discover)
+    except (ValueError, PolicyLoadError, OSError, SystemExit) as exc:
+        print(f"benchmark: {exc}", file=sys.stderr)
+        return 2
+    result = benchmark(entries)
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "benchmark.json").write_text(json.dumps(result, indent=2) + "\n")
+    md = markdown(result)
+    (out / "benchmark.md").write_text(
+        "# Held-out benchmark (`python -m training.benchmark`)\n\n" + md)
+    pareto_plot(result, out / "pareto.png")
+    print(md)
+    print(f"wrote {out / 'benchmark.json'}, {out / 'benchmark.md'}, {out / 'pareto.png'} "
+          f"({result['wall_s']} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
