@@ -104,3 +104,30 @@ def test_tune_is_search_then_pick_and_the_frontier_reuses_one_search():
     assert f[1]["val_rms_cte_L"] == min(r["rms_cte_L"] for r in record if r["all_completed"])
     # budget 0 minimises rms + rudder, budget 100 rms alone: the first uses no more rudder
     assert f[0]["val_mean_abs_rudder_deg"] <= f[1]["val_mean_abs_rudder_deg"]
+
+
+def test_evaluate_scenario_files_one_row_per_scenario_and_controller(capsys):
+    import json
+
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from training.evaluate import main
+    s = ROOT / "ros2_ws" / "src" / "kcs_guidance" / "scenarios"
+    files = [str(s / "quadrant_1.yaml"), str(s / "ellipse_wind.yaml")]
+    assert main(["--json", "--controllers", "pd", "ddpg", "--scenario-files", *files]) == 0
+    cases = json.loads(capsys.readouterr().out)["cases"]
+    assert [(c["path"], c["controller"]) for c in cases] == [
+        ("quadrant_1", "pd"), ("quadrant_1", "ddpg"), ("ellipse_wind", "pd"),
+        ("ellipse_wind", "ddpg")]
+    assert cases[2]["wind"] != "calm" and cases[0]["wind"] == "calm"
+    ref = run_closed_loop(files[1], PDILOSController()).metrics
+    assert cases[2]["rms_cte_L"] == ref["rms_cte_L"]
+    assert cases[2]["mean_abs_rudder_deg"] == ref["mean_abs_rudder_deg"]
+
+
+def test_evaluate_scenario_files_bad_file_exits_2_naming_it(tmp_path, capsys):
+    from training.evaluate import main
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\npath:\n  generator: nope\n")
+    assert main(["--scenario-files", str(bad)]) == 2
+    assert str(bad) in capsys.readouterr().err

@@ -371,6 +371,30 @@ def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] 
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
+def scenario_file_cases(files: Sequence[str], factories: dict[str, Callable[[], Any]],
+                        metric_keys: Sequence[str]) -> list[dict[str, Any]]:
+    """``evaluate --scenario-files``: one row per scenario file and controller.
+
+    Rows in the shape of ``evaluate``'s ``cases`` (path = the scenario's name, wind = "calm"
+    or "<speed>mps_from<deg>", the metric keys, termination) plus ``scenario_file``. Every
+    file is loaded (and validated, ``ScenarioError`` naming file and field) before any run.
+    """
+    from kcs_guidance.runner import run_closed_loop
+    scenarios = [(f, load_scenario(Path(f))) for f in files]
+    rows = []
+    for f, sc in scenarios:
+        wind = "calm" if sc.is_calm else f"{sc.wind_speed_mps:g}mps_from{sc.wind_from_deg:g}"
+        for name, make in factories.items():
+            res = run_closed_loop(sc, make())
+            row = {"path": sc.name, "wind": wind, "controller": name, "scenario_file": str(f)}
+            for k in metric_keys:
+                v = res.metrics.get(k)
+                row[k] = None if isinstance(v, float) and not math.isfinite(v) else v
+            row["termination"] = res.termination
+            rows.append(row)
+    return rows
+
+
 def _parse_learned(items: Sequence[str]) -> dict[str, list[str]]:
     out = {}
     for item in items:

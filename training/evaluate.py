@@ -2,7 +2,7 @@
 
     python -m training.evaluate [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
         [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich]] [--write-metadata]
-        [--rich-policy PATH] [--test-paths 20]
+        [--rich-policy PATH] [--test-paths 20] [--scenario-files A.yaml B.yaml ...]
 
 In-process (``kcs_guidance.runner.run_closed_loop``, metrics of ``kcs_guidance.metrics``):
 quadrant_1..quadrant_4 (single waypoints, calm), ellipse and eight, calm and wind (the wind
@@ -14,6 +14,10 @@ Beyond the paper's cases: ``test_paths``, every controller on ``--test-paths`` s
 multi-waypoint paths drawn like the validation paths but with another seed (held out from
 checkpoint selection and PD tuning). ``ddpg_rich`` (optional, ``--rich-policy FILE``) is a
 variant with a richer observation trained on multi-waypoint paths; none is shipped.
+
+``--scenario-files``: instead of the paper's cases, every controller on each scenario file
+(``cases`` only, one row per scenario and controller, ``training.benchmark.scenario_file_cases``).
+The held-out benchmark with the Pareto plot is ``python -m training.benchmark``.
 
 ``--write-metadata`` stores the figures in the policy's JSON (``evaluation``); the weights and
 their sha256 are untouched.
@@ -37,6 +41,7 @@ import torch
 import yaml
 
 from kcs_drl_agent.controller import DDPGController, default_policy_path
+from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import load_scenario
 from kcs_guidance.runner import run_closed_loop
@@ -193,6 +198,25 @@ def _table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _scenario_files_main(args: argparse.Namespace) -> int:
+    """``--scenario-files``: the cases of those files only (``--write-metadata`` refused)."""
+    from training.benchmark import scenario_file_cases
+    if args.write_metadata:
+        print("evaluate: --write-metadata stores the paper's cases; not with --scenario-files",
+              file=sys.stderr)
+        return 2
+    torch.set_num_threads(1)
+    try:
+        factories = make_factories(args.policy, args.pd_tuned, list(args.controllers),
+                                   args.rich_policy)
+        result = {"cases": scenario_file_cases(args.scenario_files, factories, METRIC_KEYS)}
+    except (ValueError, PolicyLoadError) as exc:   # a bad scenario file or policy, named
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(result, indent=2) if args.json else _table(result))
+    return 0
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -204,9 +228,13 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--rich-policy", default=None,
                     help="policy .json of the 'ddpg_rich' controller (none is shipped)")
     ap.add_argument("--test-paths", type=int, default=20)
+    ap.add_argument("--scenario-files", nargs="+", default=None,
+                    help="evaluate every controller on these scenario YAML files only")
     ap.add_argument("--write-metadata", action="store_true",
                     help="store the figures in the policy's JSON metadata")
     args = ap.parse_args(argv)
+    if args.scenario_files:
+        return _scenario_files_main(args)
     try:
         result = evaluate(args.policy, args.pd_tuned, tuple(args.controllers), args.episodes,
                           args.rich_policy, args.test_paths)
