@@ -28,13 +28,14 @@ decision steps without either.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, Optional
 
 import gymnasium as gym
 import numpy as np
 
-from kcs_drl_agent.observation import OBSERVATION_NAMES, ObservationSpec, observe
+from kcs_drl_agent.action import ActionSpec
+from kcs_drl_agent.observation import OBSERVATION_NAMES, Disturbance, ObservationSpec, observe
 from kcs_guidance.waypoints import WaypointManager
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y, ModelDomainError, initial_state, step_nd
@@ -77,16 +78,36 @@ class EnvConfig:
     # r3 = -d / 4 with d the distance to the active waypoint (paper) or, "goal_along_path",
     # that plus the length of the path after it (no jump in r3 when a waypoint switches)
     distance_reward_to: str = "waypoint"
+    # corners of varied sharpness (not in the paper): with min_turn_deg > 0 each turn of a
+    # multi-waypoint episode is U(min_turn_deg, max_turn_deg) to a random side; 0 = U(-max, max)
+    min_turn_deg: float = 0.0
+    # action options (kcs_drl_agent.action): "absolute" (paper) or "residual" on PD-ILOS
+    # (residual_pd_ilos: PDILOSConfig fields of the base, {} = paper) with the correction
+    # bounded by residual_limit_deg; the rudder penalties price delta_c / 35 deg either way
+    action_mode: str = "absolute"
+    residual_limit_deg: float = 10.0
+    residual_pd_ilos: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.observation_scale = tuple(float(s) for s in self.observation_scale)
         self.observation_names = tuple(self.observation_names)
-        ObservationSpec(scale=self.observation_scale, names=self.observation_names)  # validates
+        try:
+            ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+        except ValueError as exc:
+            raise ValueError(f"EnvConfig observation_names/observation_scale: {exc}") from None
         if self.episode_waypoints < 1 or not (0 < self.segment_min_L <= self.segment_max_L):
             raise ValueError("EnvConfig: need episode_waypoints >= 1 and 0 < segment_min_L <= "
                              "segment_max_L")
         if self.episode_waypoints > 1 and self.segment_min_L <= self.switch_radius_L:
             raise ValueError("EnvConfig: segments must be longer than switch_radius_L")
+        try:
+            ActionSpec(mode=self.action_mode, residual_limit_deg=self.residual_limit_deg,
+                       pd_ilos=self.residual_pd_ilos)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"EnvConfig action_mode/residual_limit_deg/residual_pd_ilos: "
+                             f"{exc}") from None
+        if not (0.0 <= self.min_turn_deg <= self.max_turn_deg):
+            raise ValueError("EnvConfig: need 0 <= min_turn_deg <= max_turn_deg")
         if self.distance_reward_to not in ("waypoint", "goal_along_path"):
             raise ValueError("EnvConfig: distance_reward_to must be 'waypoint' or "
                              "'goal_along_path'")
@@ -103,6 +124,16 @@ class EnvConfig:
     @property
     def observation_spec(self) -> ObservationSpec:
         return ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+
+    @property
+    def action_spec(self) -> ActionSpec:
+        return ActionSpec(mode=self.action_mode, residual_limit_deg=self.residual_limit_deg,
+                          pd_ilos=self.residual_pd_ilos)
+
+    @property
+    def disturbance(self) -> Disturbance:
+        """What the observation's onboard disturbance components see (the episode's wind)."""
+        return Disturbance(wind_speed_nd=self.wind_speed_nd, wind_to_rad=self.wind_to_rad)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -150,6 +181,21 @@ class BatchedShipEnv:
         self.obs = np.zeros((self.n, self.spec.size), dtype=np.float32)
         self.errors = [None] * self.n
         self.chi_e = np.zeros(self.n)
+        self.action_spec = cfg.action_spec
+        self.bases = [self.action_spec.base_controller() for _ in range(self.n)]
+
+    def observe(self, i: int) -> tuple[np.ndarray, Any, float]:
+        """Hook: ship i's observation, errors and chi_e from the agent's one observation
+        function with the config's options (``kcs_drl_agent.observation.observe``)."""
+        return observe(self.managers[i], self.states[i], self.spec, self.cfg.disturbance)
+
+    def rudder_rad(self, a: np.ndarray) -> np.ndarray:
+        """Hook: rudder commands (N,) [rad] from normalised actions (N,), the agent's
+        ``ActionSpec`` (residual mode: each ship's PD-ILOS on its current state)."""
+        if not self.action_spec.residual:
+            return a * RUDDER_LIMIT_RAD
+        base = np.array([b.act(self.states[i], self.cfg.dt_nd) for i, b in enumerate(self.bases)])
+        return self.action_spec.rudder_rad(a, base)
 
     # -- episodes --------------------------------------------------------------------------
     def sample_goal(self) -> np.ndarray:
@@ -165,7 +211,11 @@ class BatchedShipEnv:
         wps = [self.sample_goal()]
         heading = math.atan2(wps[0][1], wps[0][0])
         for _ in range(c.episode_waypoints - 1):
-            heading += math.radians(self.rng.uniform(-c.max_turn_deg, c.max_turn_deg))
+            if c.min_turn_deg > 0:
+                heading += math.radians(self.rng.uniform(c.min_turn_deg, c.max_turn_deg)
+                                        * self.rng.choice((-1.0, 1.0)))
+            else:
+                heading += math.radians(self.rng.uniform(-c.max_turn_deg, c.max_turn_deg))
             length = self.rng.uniform(c.segment_min_L, c.segment_max_L)
             wps.append(wps[-1] + length * np.array([math.cos(heading), math.sin(heading)]))
         return np.array(wps)
@@ -183,8 +233,9 @@ class BatchedShipEnv:
         self.steps[i] = 0
         self.prev_action[i] = 0.0
         self.episode_return[i] = 0.0
-        self.obs[i], self.errors[i], self.chi_e[i] = observe(self.managers[i], self.states[i],
-                                                             self.spec)
+        if self.bases[i] is not None:
+            self.bases[i].reset(path, self.states[i])
+        self.obs[i], self.errors[i], self.chi_e[i] = self.observe(i)
 
     def _set_path(self, i: int, path: np.ndarray) -> None:
         self.paths[i] = path
@@ -219,7 +270,7 @@ class BatchedShipEnv:
         """Apply normalised actions (N,) or (N, 1) in [-1, 1]; see the class docstring."""
         c = self.cfg
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n), -1.0, 1.0)
-        delta_c = a * RUDDER_LIMIT_RAD
+        delta_c = self.rudder_rad(a)
         bad = self._advance(delta_c)
         self.steps += 1
         d_c = np.empty(self.n)
@@ -230,8 +281,7 @@ class BatchedShipEnv:
         next_obs = np.empty_like(self.obs)
         along_path = c.distance_reward_to == "goal_along_path"
         for i in range(self.n):
-            next_obs[i], err, self.chi_e[i] = observe(self.managers[i], self.states[i],
-                                                      self.spec)
+            next_obs[i], err, self.chi_e[i] = self.observe(i)
             self.errors[i] = err
             d_c[i] = err.cross_track_error_L
             d_wp[i] = err.distance_to_waypoint_L
@@ -240,6 +290,8 @@ class BatchedShipEnv:
             on_last[i] = k == len(self.paths[i]) - 1
             beyond[i] = err.along_track_L >= err.segment_length_L
         reward = paper_reward(d_c, self.chi_e, d_reward)
+        if self.action_spec.residual:       # the penalties price the rudder, not the correction
+            a = delta_c / RUDDER_LIMIT_RAD
         if c.rudder_angle_penalty > 0:
             reward -= c.rudder_angle_penalty * a * a
         if c.rudder_change_penalty > 0:
@@ -294,8 +346,7 @@ class BatchedShipEnv:
             # of the paper); a multi-waypoint episode restarts its switching there
             p = paths[i][np.isfinite(paths[i]).all(axis=1)]
             self._set_path(i, p)
-            self.obs[i], self.errors[i], self.chi_e[i] = observe(self.managers[i],
-                                                                 self.states[i], self.spec)
+            self.obs[i], self.errors[i], self.chi_e[i] = self.observe(i)
 
 
 class ShipWaypointEnv(gym.Env):

@@ -32,6 +32,12 @@ PARAMS = [
               'Hold time of each command; equals the simulator step_period_s [s]', 0.01, 600.0),
     ParamSpec('switch_radius_L', 0.0, 'Circle of acceptance of intermediate waypoints [L]; '
               '0 = the value in the policy metadata', 0.0, 100.0, read_only=True),
+    ParamSpec('observation', '', 'Observation components the agent is configured for, comma '
+              'separated (kcs_drl_agent.observation names); a policy with others is refused; '
+              'empty = the policy\'s', read_only=True),
+    ParamSpec('action_mode', '', 'Action option the agent is configured for (absolute, '
+              'residual); a policy with another is refused; empty = the policy\'s',
+              choices=['', 'absolute', 'residual'], read_only=True),
     ParamSpec('source', 'ddpg', 'Source name written into each RudderCommand', read_only=True,
               check=lambda v: None if v.strip() else 'must not be empty'),
 ]
@@ -46,6 +52,10 @@ class AgentNode(Node):
         self._p = p
         path = p['model'] or str(default_policy_path())
         kwargs = {'switch_radius_L': p['switch_radius_L']} if p['switch_radius_L'] > 0 else {}
+        if p['observation'].strip():
+            kwargs['observation_names'] = tuple(n.strip() for n in p['observation'].split(','))
+        if p['action_mode']:
+            kwargs['action_mode'] = p['action_mode']
         try:
             self.controller = DDPGController.from_file(path, **kwargs)
         except (PolicyLoadError, OSError, ValueError) as exc:

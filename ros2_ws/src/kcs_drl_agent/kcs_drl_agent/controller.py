@@ -24,7 +24,8 @@ from typing import Any, Optional
 import numpy as np
 import torch
 
-from kcs_drl_agent.observation import ObservationSpec, observe
+from kcs_drl_agent.action import ActionSpec
+from kcs_drl_agent.observation import CALM, Disturbance, ObservationSpec, observe
 from kcs_drl_agent.policy import Actor, PolicyLoadError, load_policy
 from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, WaypointManager
 from kcs_sim.model import STATE_SIZE
@@ -53,19 +54,46 @@ def default_policy_path() -> Path:
     return installed if installed is not None else src
 
 
+def check_options(path: Path, spec: ObservationSpec, action: ActionSpec,
+                  observation_names: Optional[tuple[str, ...]], action_mode: Optional[str]
+                  ) -> None:
+    """Refuse (PolicyLoadError naming both) a policy whose options differ from the agent's."""
+    if observation_names is not None:
+        want = tuple(observation_names)
+        try:
+            ObservationSpec(scale=(1.0,) * len(want), names=want)
+        except ValueError as exc:
+            raise PolicyLoadError(f"agent configuration: {exc}") from None
+        if want != spec.names:
+            raise PolicyLoadError(f"{path}: the policy's observation {list(spec.names)} does not "
+                                  f"match the agent's configured observation {list(want)}")
+    if action_mode is not None:
+        try:
+            ActionSpec(mode=action_mode)
+        except ValueError as exc:
+            raise PolicyLoadError(f"agent configuration: {exc}") from None
+        if action_mode != action.mode:
+            raise PolicyLoadError(f"{path}: the policy's action mode {action.mode!r} does not "
+                                  f"match the agent's configured action mode {action_mode!r}")
+
+
 class DDPGController:
     """Trained DDPG actor + WaypointManager; ``name = "ddpg"``.
 
     ``switch_radius_L``: circle of acceptance of the intermediate waypoints [L] (default the
     policy metadata's ``switch_radius_L``, else 1 L); ``final_radius_L``: of the last one
-    (0.5 L, the paper's success region).
+    (0.5 L, the paper's success region). ``action``: absolute (paper) or residual on PD-ILOS
+    (:mod:`kcs_drl_agent.action`). ``disturbance``: the wind and current measured onboard
+    (:class:`kcs_drl_agent.observation.Disturbance`, calm until set), read by the
+    observation's disturbance components only.
     """
 
     name = "ddpg"
 
     def __init__(self, actor: Actor, spec: ObservationSpec, metadata: Optional[dict] = None,
                  switch_radius_L: Optional[float] = None,
-                 final_radius_L: Optional[float] = None):
+                 final_radius_L: Optional[float] = None,
+                 action: Optional[ActionSpec] = None):
         if actor.obs_size != spec.size:
             raise PolicyLoadError(f"actor takes {actor.obs_size} inputs but the observation "
                                   f"has {spec.size}")
@@ -80,17 +108,24 @@ class DDPGController:
                                     ctrl_meta.get("final_radius_L", DEFAULT_FINAL_RADIUS_L))
         self.action_scale_rad = float(actor.action_scale_rad.item())
         self.waypoints = WaypointManager(self.switch_radius_L, self.final_radius_L)
+        self.action = action if action is not None else ActionSpec.from_dict(
+            self.metadata.get("action"))
+        self.base = self.action.base_controller()
+        self.disturbance: Disturbance = CALM
         self.last_reason = ""
         self.last_observation: Optional[np.ndarray] = None
         self.source = ""
         self._ready = False
 
     @classmethod
-    def from_file(cls, path: Optional[str | os.PathLike] = None, **kwargs: Any
-                  ) -> "DDPGController":
+    def from_file(cls, path: Optional[str | os.PathLike] = None,
+                  observation_names: Optional[tuple[str, ...]] = None,
+                  action_mode: Optional[str] = None, **kwargs: Any) -> "DDPGController":
         """Load ``<stem>.safetensors`` + ``<stem>.json`` (default: the shipped policy).
 
-        Raises :class:`PolicyLoadError` naming the file and the problem.
+        ``observation_names`` / ``action_mode``: the agent's configured options; a policy
+        whose options differ is refused naming both (None = accept the policy's). Raises
+        :class:`PolicyLoadError` naming the file and the problem.
         """
         p = default_policy_path() if path is None else Path(path)
         actor, meta = load_policy(p)
@@ -98,7 +133,12 @@ class DDPGController:
             spec = ObservationSpec.from_dict(meta["observation"])
         except (KeyError, TypeError, ValueError) as exc:
             raise PolicyLoadError(f"{p}: bad observation definition ({exc})") from exc
-        ctrl = cls(actor, spec, meta, **kwargs)
+        try:
+            action = ActionSpec.from_dict(meta.get("action"))
+        except (TypeError, ValueError) as exc:
+            raise PolicyLoadError(f"{p}: bad action definition ({exc})") from exc
+        check_options(p, spec, action, observation_names, action_mode)
+        ctrl = cls(actor, spec, meta, action=action, **kwargs)
         ctrl.source = str(p)
         return ctrl
 
@@ -111,6 +151,8 @@ class DDPGController:
         """New path from the ship's position in ``state_nd`` (7,)."""
         s = check_state_nd(state_nd)
         self.waypoints.reset(waypoints_L, (float(s[3]), float(s[4])))
+        if self.base is not None:
+            self.base.reset(waypoints_L, s)
         self.last_reason = ""
         self.last_observation = None
         self._ready = True
@@ -129,13 +171,14 @@ class DDPGController:
             bad = [i for i in range(STATE_SIZE) if not math.isfinite(s[i])]
             self.last_reason = f"non-finite state component(s) {bad}: no command"
             return None
-        obs, _err, _chi = observe(self.waypoints, s, self.spec)
+        obs, _err, _chi = observe(self.waypoints, s, self.spec, self.disturbance)
         self.last_observation = obs
         if not np.isfinite(obs).all():
             self.last_reason = f"non-finite observation {obs.tolist()}: no command"
             return None
         a = self.actor(torch.from_numpy(obs).reshape(1, -1))
-        delta_c = float(a.item()) * self.action_scale_rad
+        base = self.base.act(s, dt_nd) if self.base is not None else 0.0
+        delta_c = self.action.rudder_rad(float(a.item()), base, self.action_scale_rad)
         if not math.isfinite(delta_c):
             self.last_reason = "policy output not finite: no command"
             return None
