@@ -34,7 +34,9 @@ class ValidationConfig:
     random single-waypoint episodes of the training MDP. A snapshot qualifies when its
     single-waypoint success rate is at least ``min_success``; qualifying snapshots are ranked
     by the number of paths completed (more is better), then by the mean RMS cross-track
-    error over the paths (lower is better).
+    error over the paths (lower is better); with ``selection_rule: error_and_effort`` by that
+    error plus ``selection_rudder_weight_L_per_deg`` times the mean |rudder| [deg]
+    (``training.validation.selection_key``). The held-out benchmark suite is never used here.
     """
 
     interval_steps: int = 40_000
@@ -48,6 +50,12 @@ class ValidationConfig:
     min_success: float = 0.98
     start_after_steps: int = 200_000
     keep_snapshots: bool = True          # actor of every validation in snapshots/ (18 kB each)
+    selection_rule: str = "paths_then_rms"           # or "error_and_effort"
+    selection_rudder_weight_L_per_deg: float = 0.0   # w of error_and_effort [L per deg]
+
+    def __post_init__(self) -> None:
+        from training.validation import check_selection
+        check_selection(self.selection_rule, self.selection_rudder_weight_L_per_deg)
 
 
 @dataclass

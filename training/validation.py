@@ -9,7 +9,7 @@ lengths uniform in [segment_min_L, segment_max_L].
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 import torch
@@ -66,6 +66,46 @@ def run_paths(make_controller: Callable[[], Any], scenarios: Sequence[Scenario]
         "rudder_rate_rms_deg_s": float(np.mean([r["rudder_rate_rms_deg_s"] for r in rows])),
         "paths": rows,
     }
+
+
+SELECTION_RULES: tuple[str, ...] = ("paths_then_rms", "error_and_effort")
+
+
+def check_selection(rule: str, rudder_weight_L_per_deg: float) -> None:
+    """Raise ValueError naming the field for an unknown rule or a negative weight."""
+    if rule not in SELECTION_RULES:
+        raise ValueError(f"selection_rule: unknown {rule!r}; known: {list(SELECTION_RULES)}")
+    if not (math.isfinite(rudder_weight_L_per_deg) and rudder_weight_L_per_deg >= 0):
+        raise ValueError(f"selection_rudder_weight_L_per_deg must be finite and >= 0, got "
+                         f"{rudder_weight_L_per_deg!r}")
+
+
+def selection_key(res: dict[str, Any], rule: str = "paths_then_rms",
+                  rudder_weight_L_per_deg: float = 0.0) -> tuple[float, float]:
+    """Rank of a validation result (lower is better) under a selection rule.
+
+    ``paths_then_rms`` (today's rule): (-paths completed, mean RMS cte [L]).
+    ``error_and_effort``: (-paths completed, mean RMS cte [L] + w * mean |rudder| [deg]) with
+    w = ``rudder_weight_L_per_deg`` [L/deg]: rudder effort priced in path error.
+    ``res``: a ``run_paths``-style dict (n_completed, rms_cte_L, mean_abs_rudder_deg).
+    """
+    check_selection(rule, rudder_weight_L_per_deg)
+    cost = float(res["rms_cte_L"])
+    if rule == "error_and_effort":
+        cost += rudder_weight_L_per_deg * float(res["mean_abs_rudder_deg"])
+    return (-float(res["n_completed"]), cost)
+
+
+def is_better_snapshot(res: dict[str, Any], best: Optional[dict[str, Any]], vcfg) -> bool:
+    """Whether ``res`` replaces ``best`` as the selected snapshot under the rule of the
+    :class:`training.config.ValidationConfig` ``vcfg``: it qualifies (single-waypoint success
+    rate >= ``min_success``) and ranks lower by :func:`selection_key` (ties keep the old)."""
+    if res["success_rate"] < vcfg.min_success:
+        return False
+    if best is None:
+        return True
+    rule, w = vcfg.selection_rule, vcfg.selection_rudder_weight_L_per_deg
+    return selection_key(res, rule, w) < selection_key(best, rule, w)
 
 
 @torch.no_grad()
