@@ -27,7 +27,7 @@ ALLOWED: Dict[str, Set[str]] = {
 }
 PROJECT = set(ALLOWED) | {'kcs_interfaces'}
 #: Modules that are ROS nodes or node plumbing (rclpy allowed); every other module is a core.
-NODE_MODULES = {'node_utils', 'recorder', 'replay', 'scenario_runner'}
+NODE_MODULES = {'node_utils', 'recorder', 'replay', 'scenario_runner', 'foxglove_bridge'}
 MAX_FUNCTION_LINES = 60
 
 
