@@ -1,10 +1,16 @@
 """A small `ros2` front-end for machines where ROS 2 comes from wheels and ros2cli is missing.
 
-It behaves like the real command for the two verbs this project's README uses:
+It behaves like the real command for the verbs this project's README uses:
 
     ros2 run PKG EXE [args...]             ament index lookup, exec of <prefix>/lib/PKG/EXE
     ros2 param get NODE NAME                through rcl_interfaces/srv/GetParameters
     ros2 param set NODE NAME VALUE          through rcl_interfaces/srv/SetParameters
+    ros2 param list [NODE]                  through rcl_interfaces/srv/ListParameters
+    ros2 node list, ros2 topic list [-t], ros2 topic echo TOPIC [--once], ros2 topic hz TOPIC
+                                            (tools/ros2_introspect.py)
+
+A node that is not in the graph is answered "Node not found" within about 1 s (the graph is
+watched for it; the service wait only starts once it is there).
 
 Error words and exit codes follow ros2cli (Jazzy): "Package 'x' not found" and
 "No executable found" with exit code 1; `run` passes the executable's exit code through
@@ -19,9 +25,13 @@ import os
 import sys
 from typing import Any, Optional, Sequence
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import ros2_introspect  # noqa: E402  (beside this file; no package of its own)
+
 FULL_INSTALL_HINT = (
     "ros2 {verb}: not available in this environment (ROS 2 from PyPI wheels has no ros2cli).\n"
-    "This front-end supports 'ros2 run' and 'ros2 param get|set'; for the rest use a full\n"
+    "This front-end supports 'ros2 run', 'ros2 param get|set|list', 'ros2 node list' and\n"
+    "'ros2 topic list|echo|hz'; for the rest use a full\n"
     "ROS 2 Jazzy install (Ubuntu 24.04, ROS apt repository), where the real ros2 is used."
 )
 
@@ -119,6 +129,28 @@ def describe_parameter_value(pv) -> str:
     return f'{label} {value}'
 
 
+#: Seconds to look for a node in the graph before "Node not found" (discovery on loopback
+#: takes well under a second, also on a busy machine).
+NODE_SEARCH_S = ros2_introspect.NODE_SEARCH_S
+
+
+def _node_in_graph(node, node_name: str, timeout_s: float) -> bool:
+    """True as soon as ``node_name`` ('/ns/name') is discovered; False after ``timeout_s``."""
+    import time
+
+    import rclpy
+
+    end = time.monotonic() + timeout_s
+    while True:
+        names = {('/' if ns == '/' else ns + '/') + n
+                 for n, ns in node.get_node_names_and_namespaces()}
+        if node_name in names:
+            return True
+        if time.monotonic() >= end:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
 def _call_parameter_service(node_name: str, srv_type, srv_suffix: str, request,
                             timeout_s: float):
     import rclpy
@@ -128,6 +160,8 @@ def _call_parameter_service(node_name: str, srv_type, srv_suffix: str, request,
     rclpy.init()
     try:
         node = rclpy.create_node('_ros2_param_frontend', start_parameter_services=False)
+        if not _node_in_graph(node, node_name, min(timeout_s, NODE_SEARCH_S)):
+            raise RuntimeError('Node not found')
         client = node.create_client(srv_type, f'{node_name}/{srv_suffix}')
         if not client.wait_for_service(timeout_sec=timeout_s):
             raise RuntimeError('Node not found')
@@ -169,7 +203,7 @@ def cmd_param(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog='ros2', description='ros2 front-end (run, param) for ROS 2 from wheels')
+        prog='ros2', description='ros2 front-end (run, param, node, topic) for ROS 2 from wheels')
     sub = parser.add_subparsers(dest='verb', metavar='Call `ros2 <command> -h` for more detail')
     run = sub.add_parser('run', help='Run a package specific executable')
     run.add_argument('--prefix', help='Prefix command, which should go before the executable')
@@ -189,12 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
     for p in (get, setp):
         p.add_argument('--timeout', type=float, default=5.0,
                        help='Seconds to wait for the node (default 5)')
+    ros2_introspect.add_parsers(sub, psub)
     return parser
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    known = {'run', 'param', '-h', '--help'}
+    known = {'run', 'param', 'node', 'topic', '-h', '--help'}
     if argv and argv[0] not in known:
         print(FULL_INSTALL_HINT.format(verb=argv[0]), file=sys.stderr)
         return 1
@@ -204,7 +239,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         parser.print_help()
         return 0
     try:
-        return cmd_run(args) if args.verb == 'run' else cmd_param(args)
+        if args.verb == 'run':
+            return cmd_run(args)
+        code = ros2_introspect.dispatch(args)
+        return cmd_param(args) if code is None else code
     except RuntimeError as exc:
         print(exc, file=sys.stderr)
         return 1
