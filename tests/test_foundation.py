@@ -119,11 +119,12 @@ def test_ros2_param_set_changes_a_running_node(node_process, ros_node):
     res = _ros2('param', 'get', '/simulator', 'controller')
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == 'String value is: pd'
-    res = _ros2('param', 'set', '/simulator', 'controller', 'ddpg')
+    # An integer where a double is declared is taken as that double, as users type it.
+    res = _ros2('param', 'set', '/simulator', 'speed_up', '20')
     assert res.returncode == 0, res.stderr
     assert 'Set parameter successful' in res.stdout
-    res = _ros2('param', 'get', '/simulator', 'controller')
-    assert res.stdout.strip() == 'String value is: ddpg'
+    res = _ros2('param', 'get', '/simulator', 'speed_up')
+    assert res.stdout.strip() == 'Double value is: 20.0'
     # An invalid value at run time is refused with a reason and changes nothing.
     res = _ros2('param', 'set', '/simulator', 'on_timeout', 'panic')
     assert res.returncode != 0

@@ -9,8 +9,9 @@ It behaves like the real command for the verbs this project's README uses:
     ros2 node list, ros2 topic list [-t], ros2 topic echo TOPIC [--once], ros2 topic hz TOPIC
                                             (tools/ros2_introspect.py)
 
-A node that is not in the graph is answered "Node not found" within about 1 s (the graph is
-watched for it; the service wait only starts once it is there).
+A node that is not in the graph is answered "Node not found" once the graph was watched for
+it (ros2_introspect.wait_for_node: 0.8 s after other nodes became visible); the
+service wait only starts once the node is there.
 
 Error words and exit codes follow ros2cli (Jazzy): "Package 'x' not found" and
 "No executable found" with exit code 1; `run` passes the executable's exit code through
@@ -129,28 +130,6 @@ def describe_parameter_value(pv) -> str:
     return f'{label} {value}'
 
 
-#: Seconds to look for a node in the graph before "Node not found" (discovery on loopback
-#: takes well under a second, also on a busy machine).
-NODE_SEARCH_S = ros2_introspect.NODE_SEARCH_S
-
-
-def _node_in_graph(node, node_name: str, timeout_s: float) -> bool:
-    """True as soon as ``node_name`` ('/ns/name') is discovered; False after ``timeout_s``."""
-    import time
-
-    import rclpy
-
-    end = time.monotonic() + timeout_s
-    while True:
-        names = {('/' if ns == '/' else ns + '/') + n
-                 for n, ns in node.get_node_names_and_namespaces()}
-        if node_name in names:
-            return True
-        if time.monotonic() >= end:
-            return False
-        rclpy.spin_once(node, timeout_sec=0.05)
-
-
 def _call_parameter_service(node_name: str, srv_type, srv_suffix: str, request,
                             timeout_s: float):
     import rclpy
@@ -160,7 +139,7 @@ def _call_parameter_service(node_name: str, srv_type, srv_suffix: str, request,
     rclpy.init()
     try:
         node = rclpy.create_node('_ros2_param_frontend', start_parameter_services=False)
-        if not _node_in_graph(node, node_name, min(timeout_s, NODE_SEARCH_S)):
+        if not ros2_introspect.wait_for_node(node, node_name, timeout_s):
             raise RuntimeError('Node not found')
         client = node.create_client(srv_type, f'{node_name}/{srv_suffix}')
         if not client.wait_for_service(timeout_sec=timeout_s):

@@ -58,16 +58,29 @@ def full_node_names(node) -> List[str]:
     return sorted(set(names))
 
 
-def wait_for_node(session: _Session, node_name: str, timeout_s: float) -> bool:
-    """True as soon as ``node_name`` ('/name' or 'name') is in the graph; False after the wait."""
+def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
+    """True as soon as ``node_name`` ('/name' or 'name') is in the graph, else False.
+
+    No daemon holds the graph here, so a new participant needs a moment to discover it (on
+    this loopback-only set-up at once, or after 1.5-2 s on a loaded machine). "Not there" is
+    concluded NODE_SEARCH_S after other nodes became visible (the graph was seen and the node
+    is not in it); while nothing is visible it waits up to ``timeout_s``.
+    """
+    import rclpy
+
     wanted = node_name if node_name.startswith('/') else '/' + node_name
-    end = time.monotonic() + timeout_s
+    start = time.monotonic()
+    seen_at = None
     while True:
-        if wanted in full_node_names(session.node):
+        names = full_node_names(node)
+        if wanted in names:
             return True
-        if time.monotonic() >= end:
+        now = time.monotonic()
+        if names and seen_at is None:
+            seen_at = now
+        if now - start >= timeout_s or (seen_at is not None and now - seen_at >= NODE_SEARCH_S):
             return False
-        session.spin(0.05)
+        rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def _discover(session: _Session, seconds: float) -> None:
@@ -257,7 +270,7 @@ def cmd_param_list(args) -> int:
     try:
         if args.node_name:
             name = args.node_name if args.node_name.startswith('/') else '/' + args.node_name
-            if not wait_for_node(session, name, min(args.timeout, NODE_SEARCH_S)):
+            if not wait_for_node(session.node, name, args.timeout):
                 raise RuntimeError('Node not found')
             for p in list_parameters(session, name, args.timeout):
                 print(f'  {p}')

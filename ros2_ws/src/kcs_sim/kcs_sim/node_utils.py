@@ -23,6 +23,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -106,12 +107,16 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> Dict[str, Any]
     values: Dict[str, Any] = {}
     specs = list(specs)
     node._kcs_param_specs = {s.name: s for s in specs}   # for runtime validation
+    node.add_pre_set_parameters_callback(lambda params: _integers_as_doubles(node, params))
     for spec in specs:
         desc = _descriptor(spec)
         # The numeric range is validated by check_value; rclpy would refuse an out-of-range
         # override with an exception that does not name our problem clearly.
         desc.floating_point_range = []
         desc.integer_range = []
+        # A double accepts an integer (`-p speed_up:=20`), as users type it: rclpy would refuse
+        # the override ("expecting type 'DOUBLE'"); check_value still refuses a non-number.
+        desc.dynamic_typing = isinstance(spec.default, float)
         try:
             param = node.declare_parameter(spec.name, spec.default, desc)
         except Exception as exc:  # type mismatch of an override, for example
@@ -120,11 +125,26 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> Dict[str, Any]
         if isinstance(spec.default, float) and isinstance(value, int) \
                 and not isinstance(value, bool):
             value = float(value)
+            if not spec.read_only:   # store it as the double it is (read-only: cannot re-set)
+                node.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE, value)])
         problem = check_value(spec, value)
         if problem:
             raise StartupError(f"invalid parameter '{spec.name}': {problem}")
         values[spec.name] = value
     return values
+
+
+def _integers_as_doubles(node: Node, params: list) -> list:
+    """pre-set callback: an integer given for a double parameter becomes that double."""
+    specs = getattr(node, '_kcs_param_specs', {})
+    out = []
+    for p in params:
+        spec = specs.get(p.name)
+        if spec is not None and isinstance(spec.default, float) \
+                and p.type_ == Parameter.Type.INTEGER:
+            p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+        out.append(p)
+    return out
 
 
 def validate_runtime_change(node: Node, params) -> SetParametersResult:

@@ -70,6 +70,7 @@ class SimulatorCore:
     last_applied: StepRecord = field(
         default_factory=lambda: StepRecord(0.0, 'none', False))
     _latest: Dict[str, tuple] = field(default_factory=dict)   # source -> (rudder_rad, step)
+    sources_seen: set = field(default_factory=set)   # every command source since start
     _answered: Optional[float] = None                          # active answer to step_index
     _ever_answered: bool = False
 
@@ -107,6 +108,18 @@ class SimulatorCore:
         self._answered = latest[0] if latest is not None and latest[1] == self.step_index \
             else None
 
+    def controller_problem(self, name: str) -> Optional[str]:
+        """Why swapping to ``name`` at run time would leave the ship without commands, or None.
+
+        A name is accepted once a command of that source arrived (any controller, also a
+        user-written one with its own source name); the answer names the sources that did.
+        """
+        if name in self.sources_seen:
+            return None
+        known = ', '.join(f"'{s}'" for s in sorted(self.sources_seen)) or 'none yet'
+        return (f"no controller publishes under '{name}' on /kcs/rudder_command (sources "
+                f'heard: {known}); start it first, then swap')
+
     def set_wind(self, speed_mps: float, from_rad: float) -> bool:
         """Store the wind to apply (SI, direction it comes FROM); False if not finite/valid."""
         if not (math.isfinite(speed_mps) and math.isfinite(from_rad) and speed_mps >= 0.0):
@@ -118,6 +131,7 @@ class SimulatorCore:
     # --- commands -------------------------------------------------------------------------
     def submit_command(self, source: str, rudder_rad: float, step: int) -> CommandVerdict:
         """Take a command of ``source`` answering state ``step``."""
+        self.sources_seen.add(str(source))
         if not math.isfinite(rudder_rad):
             self.rejected_commands += 1
             return CommandVerdict(False, False, reason=f'non-finite rudder angle {rudder_rad!r}'

@@ -93,7 +93,7 @@ class SimulatorNode(Node):
                                   controller=p['controller'], on_timeout=p['on_timeout'])
         self.core.wind_enabled = p['wind_enabled']
         self.core.reset(self._initial_state())
-        self.add_on_set_parameters_callback(lambda ps: validate_runtime_change(self, ps))
+        self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self.pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, 10)
@@ -113,6 +113,7 @@ class SimulatorNode(Node):
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
         self._last_command_wall = None
+        self._command_wall = {}   # source -> wall time of its latest command
         if p['mode'] == 'lockstep':
             self.create_timer(0.005, self._lockstep_tick)
             self._publish()
@@ -177,8 +178,9 @@ class SimulatorNode(Node):
         if verdict.saturated:
             self._warn_throttled('sat', f'command {math.degrees(msg.rudder_angle_rad):.1f} deg '
                                  f"from '{msg.source}' saturated at +-35 deg", 10.0)
+        self._command_wall[msg.source] = time.monotonic()
         if msg.source == self.core.controller:
-            self._last_command_wall = time.monotonic()
+            self._last_command_wall = self._command_wall[msg.source]
         if self._p['mode'] == 'lockstep' and verdict.answers_pending and self._may_start():
             self._advance()
 
@@ -254,13 +256,27 @@ class SimulatorNode(Node):
         self.get_logger().info(f'reset: {response.message}')
         return response
 
+    def _check_parameters(self, params):
+        """on-set: the common validation, then a swap only to a controller that is heard."""
+        result = validate_runtime_change(self, params)
+        for prm in params:
+            if result.successful and prm.name == 'controller' \
+                    and prm.value != self.core.controller:
+                problem = self.core.controller_problem(prm.value)
+                if problem:
+                    result.successful, result.reason = False, problem
+                    self.get_logger().warning(f"refused controller '{prm.value}': {problem}")
+        return result
+
     def _apply_parameters(self, params) -> None:
         for prm in params:
             self._p[prm.name] = prm.value
             if prm.name == 'controller':
                 self.core.set_controller(prm.value)
-                self._last_command_wall = None
-                self.get_logger().info(f"now obeying controller '{prm.value}'")
+                # The new controller's latest command counts at once: no miss at a swap.
+                self._last_command_wall = self._command_wall.get(prm.value)
+                self.get_logger().info(f"now obeying controller '{prm.value}' "
+                                       f'(from step {self.core.step_index})')
             elif prm.name == 'on_timeout':
                 self.core.on_timeout = prm.value
             elif prm.name == 'wind_enabled':
