@@ -25,7 +25,7 @@ import yaml
 
 DEFAULT_SPIN_S = 1.0
 #: Seconds to look for a named node before "Node not found".
-NODE_SEARCH_S = 0.8
+NODE_SEARCH_S = 1.2
 
 
 class _Session:
