@@ -95,8 +95,10 @@ def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
 
     assert swap['rms_cte_L'] == pytest.approx(0.5, abs=1e-9)
     assert swap['completed'] is True                                        # computed
-    assert swap['swaps'] == [{'at_time_s': pytest.approx(20 * DT_S), 'from': 'pd',
-                              'to': 'ddpg', 'source': 'ShipState.controller'}]
+    # State 20 is the first one DDPG's command led to: that command answered state 19, so the
+    # swap is at step 19 (where the new controller's first command applied).
+    assert swap['swaps'] == [{'at_time_s': pytest.approx(19 * DT_S), 'at_step': 19,
+                              'from': 'pd', 'to': 'ddpg', 'source': 'ShipState.controller'}]
 
     (comp,) = summary['comparisons']
     rel = comp['relative_difference_pct']
@@ -107,7 +109,8 @@ def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
 
     report = (out / 'report.md').read_text()
     assert '| RMS cross-track error [L] | 1.000 | 0.250 | -75.0 % |' in report
-    assert 'controller swap in `swap_run`: pd -> ddpg at t = 111.8 s' in report
+    assert 'controller swap in `swap_run`: PD-ILOS -> DDPG at step 19, t = 106.2 s' in report
+    assert '| swap_run | line | calm | PD-ILOS -> DDPG |' in report
     assert 'broken_calm_pd' in report and 'not finished' in report      # skipped, named
     assert 'logs' not in report.split('## All runs')[1].split('## Skipped')[0]
     printed = capsys.readouterr().out
@@ -145,3 +148,21 @@ def test_cli_refuses_an_empty_runs_folder(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2
     assert 'nothing to compare' in res.stderr and str(tmp_path / 'empty') in res.stderr
+
+
+def test_a_swap_recorded_by_hand_is_labelled_as_a_swap(tmp_path):
+    """No run.yaml, a folder name that says nothing: labels from the recording alone."""
+    from kcs_bringup.compare import analyse_run, controller_label, path_label_of
+
+    bag = straight_run(tmp_path / 'my_run', 0.5, lambda k: 1.0,
+                       controllers=lambda k: 'none' if k == 0 else ('pd' if k < 10 else 'ddpg'))
+    run = analyse_run(bag)
+    assert (run.path, run.wind, run.controller) == ('line', 'calm', 'pd->ddpg')
+    assert run.labels_from == 'recording'
+    assert controller_label(run.controller) == 'PD-ILOS -> DDPG'
+    assert [(s['at_step'], s['from'], s['to']) for s in run.swaps] == [(9, 'pd', 'ddpg')]
+    assert path_label_of('ellipse_calm') == 'ellipse' and path_label_of('eight') == 'eight'
+    # A folder name that claims one controller while the recording shows a swap: the swap.
+    bag2 = straight_run(tmp_path / 'line_calm_pd', 0.5, lambda k: 1.0,
+                        controllers=lambda k: 'pd' if k < 10 else 'ddpg')
+    assert analyse_run(bag2).controller == 'pd->ddpg'

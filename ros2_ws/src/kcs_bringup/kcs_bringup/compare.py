@@ -40,6 +40,8 @@ from kcs_guidance.metrics import REACH_TOLERANCE_L, compute_metrics, path_cross_
 from kcs_guidance.paths import polyline_L
 from kcs_recording import bag_io
 
+from kcs_sim.messages import STATUS_TOPIC_OF  # noqa: E402  (the one map: source -> status topic)
+
 CONTROLLER_LABELS = {'pd': 'PD-ILOS', 'ddpg': 'DDPG'}
 BASELINE, CHALLENGER = 'pd', 'ddpg'
 #: ShipState.controller values that name no controller (start, command timeouts).
@@ -159,18 +161,28 @@ def _real(name: str) -> bool:
     return name.strip().lower() not in NOT_CONTROLLERS
 
 
-def controller_swaps(time_s: np.ndarray, controller: np.ndarray) -> List[Dict[str, Any]]:
-    """Changes of the applied controller along a run: [{at_time_s, from, to, source}]."""
+def controller_swaps(time_s: np.ndarray, controller: np.ndarray,
+                     step: Optional[np.ndarray] = None) -> List[Dict[str, Any]]:
+    """Changes of the applied controller along a run: [{at_time_s, at_step, from, to, source}].
+
+    ShipState k names the source whose command was applied in the step k-1 -> k, so the swap
+    is at the step where the new controller's first command was applied: k-1, at its time
+    (the previous sample's). The scenario runner's run.yaml and the demo report the same.
+    """
     swaps = []
-    current = None
-    for t, name in zip(time_s, controller):
+    current, prev_k = None, None
+    for k, (t, name) in enumerate(zip(time_s, controller)):
         name = str(name)
-        if not _real(name):
-            continue
-        if current is not None and name != current:
-            swaps.append({'at_time_s': float(t), 'from': current, 'to': name,
-                          'source': 'ShipState.controller'})
-        current = name
+        if _real(name):
+            if current is not None and name != current:
+                at = prev_k if prev_k is not None else k
+                swap = {'at_time_s': float(time_s[at]), 'from': current, 'to': name,
+                        'source': 'ShipState.controller'}
+                if step is not None:
+                    swap['at_step'] = int(step[at])
+                swaps.append(swap)
+            current = name
+        prev_k = k
     return swaps
 
 
@@ -182,43 +194,33 @@ def _dominant_controller(controller: np.ndarray) -> Optional[str]:
     return str(values[int(np.argmax(counts))])
 
 
-# --- one run ----------------------------------------------------------------------------------
-#: The status topic on which each controller reports its waypoint progress.
-STATUS_TOPIC_OF = {'pd': '/kcs/guidance', 'ddpg': '/kcs/agent/status'}
-
-
+# --- one run ---------------------------------------------------------------------------------
 def finish_step(data, controller: str) -> Optional[int]:
     """First state step at which ``controller``'s recorded status says finished, or None."""
-    topic = STATUS_TOPIC_OF.get(controller)
-    if topic is None:
-        return None
-    series = data.guidance if topic == '/kcs/guidance' else data.status.get(topic)
+    series = data.status.get(STATUS_TOPIC_OF.get(controller, ''))
     if series is None:
         return None
     finished = np.asarray(series.finished, dtype=bool)
     return int(np.asarray(series.step)[finished][0]) if finished.any() else None
 
 
-def analyse_run(bag: Path) -> Run:
-    """Read ``bag`` and compute its metrics; CompareError/BagError naming the file if unusable."""
-    data = bag_io.read_run(bag)
-    sidecar, sidecar_path = load_sidecar(bag)
-    state = data.state
-    notes = []
-    t = state.time_s
-    keep = np.arange(len(t))
+def clean_samples(data) -> Tuple[np.ndarray, List[str]]:
+    """Indices of the usable ship states of a recording, and notes on what was left out.
+
+    The last run after a reset, strictly increasing simulation time (the metrics need it),
+    and nothing after the step where the obeyed controller said it finished (the graph keeps
+    stepping for a moment until the runner stops it; the in-process run stops there too).
+    """
+    state, notes = data.state, []
+    keep = np.arange(len(state.time_s))
     if data.resets:
         keep = keep[data.resets[-1]:]
         notes.append(f'simulation restarted {len(data.resets)} time(s); the last part is used')
-    # Strictly increasing simulation time (the metrics need it).
-    t_keep = t[keep]
+    t_keep = state.time_s[keep]
     mono = np.concatenate(([True], np.diff(t_keep) > 0.0))
     if not mono.all():
         notes.append(f'{int((~mono).sum())} samples with a repeated time stamp dropped')
     keep = keep[mono]
-    # The run ends where the obeyed controller said it finished: the graph keeps stepping for
-    # a moment until the runner stops it, and those extra steps are not part of the run (the
-    # in-process runner stops at the same step).
     end_step = finish_step(data, str(state.controller[keep][-1]) if len(keep) else '')
     if end_step is not None:
         cut = keep[state.step[keep] <= end_step]
@@ -226,55 +228,98 @@ def analyse_run(bag: Path) -> Run:
             notes.append(f'cut at step {end_step}, where the controller reported the path '
                          f'finished ({len(keep) - len(cut)} later samples left out)')
         keep = cut
-    if len(keep) < 2:
-        raise CompareError(f'{bag}: only {len(keep)} usable ship state sample(s)')
+    return keep, notes
 
-    # Planned path: the recording's /kcs/path, else the scenario named by the sidecar.
+
+def planned_path(data, sidecar: Dict[str, Any], bag: Path) -> Tuple[Any, Any, str, List[str]]:
+    """(start_L, waypoints_L, name, notes): the recording's /kcs/path, else the sidecar's scenario."""
     if data.path is not None:
-        start_L, wp_L = data.path.start_L, data.path.waypoints_L
-        path_name = data.path.name
-    elif sidecar.get('scenario'):
+        return data.path.start_L, data.path.waypoints_L, data.path.name, []
+    if sidecar.get('scenario'):
         from kcs_guidance.paths import load_scenario
 
-        scenario = load_scenario(str(sidecar['scenario']))
-        start_L, wp_L, path_name = scenario.start_xy_L, scenario.waypoints_L, scenario.name
-        notes.append(f"no /kcs/path in the bag: waypoints of scenario '{scenario.name}'")
-    else:
-        raise CompareError(f'{bag}: no /kcs/path recorded and no scenario in a run.yaml')
+        sc = load_scenario(str(sidecar['scenario']))
+        return sc.start_xy_L, sc.waypoints_L, sc.name, \
+            [f"no /kcs/path in the bag: waypoints of scenario '{sc.name}'"]
+    raise CompareError(f'{bag}: no /kcs/path recorded and no scenario in a run.yaml')
 
-    # Labels: sidecar first, else the folder name, else what the recording says.
+
+def path_label_of(name: str) -> str:
+    """The path label of a scenario name: 'ellipse_calm' -> 'ellipse' (the wind is its own)."""
+    for suffix in ('_calm', '_wind'):
+        if name.endswith(suffix):
+            return name[: -len(suffix)]
+    return name
+
+
+def controller_sequence(swaps: Sequence[Dict[str, Any]], controller: np.ndarray) -> Optional[str]:
+    """'pd->ddpg' for a run with swaps, else the one controller obeyed (None if none was)."""
+    if swaps:
+        return '->'.join([swaps[0]['from']] + [s['to'] for s in swaps])
+    return _dominant_controller(controller)
+
+
+def run_labels(bag: Path, sidecar: Dict[str, Any], sidecar_name: str, state, keep: np.ndarray,
+               path_name: str, swaps) -> Tuple[str, str, str, str]:
+    """(path, wind, controller, source): every label from one source, in this order.
+
+    1. the run.yaml sidecar (written by the scenario runner), when it has all three;
+    2. the folder name ``<path>_<wind>_<controller>``;
+    3. the recording itself: the planned path's name (less a _calm/_wind suffix), wind if
+       any state carried wind, the controllers obeyed ('pd->ddpg' for a swap run).
+    A run whose recording shows a swap is labelled with the swap whatever the source says.
+    """
     parsed = parse_run_name(bag.name)
+    recorded = controller_sequence(swaps, state.controller[keep])
     if sidecar and {'path', 'wind', 'controller'} <= set(sidecar):
-        path_label, wind, ctrl = (str(sidecar['path']), str(sidecar['wind']),
-                                  str(sidecar['controller']))
-        labels_from = str(sidecar_path.name)
+        labels = (str(sidecar['path']), str(sidecar['wind']), str(sidecar['controller']),
+                  sidecar_name)
     elif parsed is not None:
-        path_label, wind, ctrl = parsed
-        labels_from = 'folder name'
+        labels = parsed + ('folder name',)
     else:
-        path_label = str(path_name) or bag.name
-        wind = 'calm' if not np.any(state.wind_speed_mps[keep] > 0.0) else 'wind'
-        ctrl = _dominant_controller(state.controller[keep]) or 'unknown'
-        labels_from = 'recording'
+        wind = 'wind' if np.any(state.wind_speed_mps[keep] > 0.0) else 'calm'
+        labels = (path_label_of(str(path_name) or bag.name), wind, recorded or 'unknown',
+                  'recording')
+    if swaps and '->' not in labels[2]:
+        labels = labels[:2] + (recorded, labels[3] + ' (swap from the recording)')
+    return labels
 
-    x, y = state.x_L[keep], state.y_L[keep]
+
+def run_swaps(state, keep: np.ndarray, sidecar: Dict[str, Any],
+              sidecar_name: str) -> List[Dict[str, Any]]:
+    """The controller swaps of the recording (else the sidecar's, as a fallback)."""
+    swaps = controller_swaps(state.time_s[keep], state.controller[keep], state.step[keep])
+    side = sidecar.get('swap')
+    if not swaps and isinstance(side, dict) and 'at_time_s' in side:
+        swaps = [{'at_time_s': float(side['at_time_s']), 'from': str(side.get('from', '?')),
+                  'to': str(side.get('to', '?')), 'source': sidecar_name}]
+    return swaps
+
+
+def analyse_run(bag: Path) -> Run:
+    """Read ``bag`` and compute its metrics; CompareError/BagError naming the file if unusable."""
+    data = bag_io.read_run(bag)
+    sidecar, sidecar_path = load_sidecar(bag)
+    sidecar_name = sidecar_path.name if sidecar_path is not None else ''
+    keep, notes = clean_samples(data)
+    if len(keep) < 2:
+        raise CompareError(f'{bag}: only {len(keep)} usable ship state sample(s)')
+    start_L, wp_L, path_name, path_notes = planned_path(data, sidecar, bag)
+    state = data.state
+    swaps = run_swaps(state, keep, sidecar, sidecar_name)
+    path_label, wind, ctrl, labels_from = run_labels(bag, sidecar, sidecar_name, state, keep,
+                                                     path_name, swaps)
+    t, x, y = state.time_s[keep], state.x_L[keep], state.y_L[keep]
     rudder = state.rudder_angle_rad[keep]
-    metrics = compute_metrics(t[keep], x, y, rudder, wp_L, start_xy_L=start_L)
     cte = path_cross_track_error_L(np.column_stack((x, y)), polyline_L(start_L, wp_L))
+    metrics = compute_metrics(t, x, y, rudder, wp_L, start_xy_L=start_L, cte_L=cte)
     completed = bool(sidecar['completed']) if 'completed' in sidecar \
         else bool(metrics['completed'])
-
-    swaps = controller_swaps(t[keep], state.controller[keep])
-    side_swap = sidecar.get('swap')
-    if not swaps and isinstance(side_swap, dict) and 'at_time_s' in side_swap:
-        swaps = [{'at_time_s': float(side_swap['at_time_s']),
-                  'from': str(side_swap.get('from', '?')), 'to': str(side_swap.get('to', '?')),
-                  'source': str(sidecar_path.name)}]
     return Run(name=bag.name, bag=bag, path=path_label, wind=wind, controller=ctrl,
-               labels_from=labels_from, sidecar=sidecar, time_s=t[keep], x_L=x, y_L=y,
+               labels_from=labels_from, sidecar=sidecar, time_s=t, x_L=x, y_L=y,
                rudder_deg=np.degrees(rudder), cte_L=cte, start_L=np.asarray(start_L),
                waypoints_L=np.asarray(wp_L), metrics=metrics, completed=completed,
-               swaps=swaps, notes=notes)
+               swaps=swaps, notes=notes + path_notes)
 
 
 # --- comparison -----------------------------------------------------------------------------
@@ -357,8 +402,19 @@ def _color(run: Run, others: Dict[str, str]) -> str:
 
 
 def controller_label(name: str) -> str:
-    """Display name: 'pd' -> 'PD-ILOS', 'pd->ddpg' -> 'PD-ILOS->DDPG'."""
-    return '->'.join(CONTROLLER_LABELS.get(part, part) for part in name.split('->'))
+    """Display name: 'pd' -> 'PD-ILOS', 'pd->ddpg' -> 'PD-ILOS -> DDPG'."""
+    return ' -> '.join(CONTROLLER_LABELS.get(part, part) for part in name.split('->'))
+
+
+def _swap_note(swap: Dict[str, Any]) -> str:
+    return f"swap {controller_label(swap['from'])} \u2192 {controller_label(swap['to'])}"
+
+
+def swap_text(swap: Dict[str, Any]) -> str:
+    """'PD-ILOS -> DDPG at step 125, t = 698.5 s' (the step is absent for a sidecar's swap)."""
+    where = f"step {swap['at_step']}, " if 'at_step' in swap else ''
+    return (f"{controller_label(swap['from'])} -> {controller_label(swap['to'])} at "
+            f"{where}t = {swap['at_time_s']:.1f} s")
 
 
 def _label(run: Run, case_runs: Sequence[Run]) -> str:
@@ -372,12 +428,20 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
     """Write the trajectory and time-series figures of one case; return their file names."""
     import matplotlib
     matplotlib.use('Agg')
+
+    stem = re.sub(r'[^A-Za-z0-9_.-]+', '-', f'{case[0]}_{case[1]}')
+    others: Dict[str, str] = {}
+    traj = _plot_trajectories(case, case_runs, out_dir, stem, others)
+    series = _plot_series(case, case_runs, out_dir, stem, others)
+    return [traj, series]
+
+
+def _plot_trajectories(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
+                       others: Dict[str, str]) -> str:
+    """The chart-view trajectory figure of one case; returns its file name."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    stem = f'{case[0]}_{case[1]}'
-    stem = re.sub(r'[^A-Za-z0-9_.-]+', '-', stem)
-    others: Dict[str, str] = {}
     ref = case_runs[0]
     poly = polyline_L(ref.start_L, ref.waypoints_L)
 
@@ -396,7 +460,7 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
         for swap in run.swaps:
             k = int(np.argmin(np.abs(run.time_s - swap['at_time_s'])))
             ax.plot(run.y_L[k], run.x_L[k], 'X', color=color, ms=10, mec='k')
-            ax.annotate(f"swap {swap['from']}\u2192{swap['to']}", (run.y_L[k], run.x_L[k]),
+            ax.annotate(_swap_note(swap), (run.y_L[k], run.x_L[k]),
                         textcoords='offset points', xytext=(8, 8), fontsize=8)
     ax.set_xlabel('y (east) [L]')
     ax.set_ylabel('x (north) [L]')
@@ -408,8 +472,14 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
     traj = f'{stem}_trajectory.png'
     fig.savefig(out_dir / traj, dpi=120)
     plt.close(fig)
+    return traj
 
-    # Cross-track error and rudder angle against time.
+
+def _plot_series(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
+                 others: Dict[str, str]) -> str:
+    """Cross-track error and rudder angle against time; returns the file name."""
+    import matplotlib.pyplot as plt
+
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
     for run in case_runs:
         color = _color(run, others)
@@ -419,7 +489,7 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
         for swap in run.swaps:
             for ax in (ax1, ax2):
                 ax.axvline(swap['at_time_s'], color=color, ls=':', lw=1.2)
-            ax1.annotate(f"swap {swap['from']}\u2192{swap['to']}", (swap['at_time_s'], 1.0),
+            ax1.annotate(_swap_note(swap), (swap['at_time_s'], 1.0),
                          xycoords=('data', 'axes fraction'), xytext=(3, -12),
                          textcoords='offset points', fontsize=8)
     ax1.set_ylim(bottom=0.0)
@@ -434,7 +504,7 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
     series = f'{stem}_timeseries.png'
     fig.savefig(out_dir / series, dpi=120)
     plt.close(fig)
-    return [traj, series]
+    return series
 
 
 # --- report ---------------------------------------------------------------------------------
@@ -467,8 +537,8 @@ def write_outputs(runs: Sequence[Run], skipped: Sequence[str], out_dir: Path) ->
             printed += [f'{title}:', table, '']
         for run in case_runs:
             for swap in run.swaps:
-                md.append(f"- controller swap in `{run.name}`: {swap['from']} -> {swap['to']} "
-                          f"at t = {swap['at_time_s']:.1f} s (from {swap['source']})")
+                md.append(f'- controller swap in `{run.name}`: {swap_text(swap)} '
+                          f"(from {swap['source']})")
             for note in run.notes:
                 md.append(f'- `{run.name}`: {note}')
         md += [''] + [f'![{title}: {f}]({f})' for f in figures[case]] + ['']

@@ -78,9 +78,12 @@ def run_realtime_swap(out: Path, speed_up: float) -> None:
 
     name = 'ellipse_calm_swap_realtime'
     half = 0.5 * _path_time_estimate_s('ellipse_calm')
-    _say(f'[demo] real-time run at {speed_up:.0f}x, PD -> DDPG at t = {half:.0f} s')
+    _say(f'[demo] real-time run at {speed_up:.0f}x, PD -> DDPG requested from t = {half:.0f} s')
     s = run_scenario('ellipse_calm', 'pd', out / name, mode='realtime', speed_up=speed_up,
                      swap_at_s=half, swap_to='ddpg', log=_say)
+    if 'swap' in s:
+        _say(f"[demo] {name}: swap PD-ILOS -> DDPG at step {s['swap'].get('at_step', '?')}, "
+             f"t = {s['swap']['at_time_s']:.1f} s (from the recording)")
     _say(f"[demo] {name}: {'completed' if s['completed'] else s['end_reason']}, "
          f"wall {s['wall_time_s']:.1f} s, real-time factor {s['real_time_factor']:.0f}x")
 

@@ -27,10 +27,10 @@ import yaml
 
 from kcs_guidance.paths import ScenarioError, load_scenario
 from kcs_sim import constants as c
+from kcs_sim.messages import STATUS_TOPIC_OF as STATUS_TOPICS, TOPIC_STATE
 from kcs_bringup.processes import NodeProcess
 
 CONTROLLERS = ('pd', 'ddpg')
-STATUS_TOPICS = {'pd': '/kcs/guidance', 'ddpg': '/kcs/agent/status'}
 
 
 def scenario_labels(scenario) -> Dict[str, str]:
@@ -190,6 +190,8 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
         stuck = summary['end_reason'] == 'stalled' and summary['steps'] == 0
         if not stuck or attempt == attempts:
             summary['attempts'] = attempt
+            if 'swap' in summary:
+                summary['swap'] = recorded_swap(out, summary['swap'], log)
             if stuck:
                 log(f'  {out.name}: the graph never started in {attempts} attempts')
             with open(out / 'run.yaml', 'w') as f:
@@ -198,6 +200,26 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
         log(f'  {out.name}: the graph did not start (DDS discovery?); trying again')
         shutil.rmtree(out)
     raise AssertionError('not reached')
+
+
+def recorded_swap(bag: Path, requested: dict, log=print) -> dict:
+    """The swap as the recording shows it: the step where the new controller's first command
+    applied (`compare.controller_swaps`), so that run.yaml, the demo and the report agree."""
+    from kcs_bringup.compare import controller_swaps
+    from kcs_recording import bag_io
+
+    try:
+        state = bag_io.read_run(bag).state
+    except (bag_io.BagError, ValueError) as exc:
+        log(f'  {bag.name}: swap not read from the recording ({exc}); the request time kept')
+        return requested
+    swaps = controller_swaps(state.time_s, state.controller, state.step)
+    if not swaps:
+        return requested
+    first = swaps[0]
+    return {'at_time_s': first['at_time_s'], 'at_step': first['at_step'],
+            'from': first['from'], 'to': first['to'],
+            'requested_at_time_s': requested.get('at_time_s')}
 
 
 def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'lockstep',
@@ -240,7 +262,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
                 if not monitor.set_controller(swap_to):
                     raise RuntimeError(f'could not swap the controller to {swap_to!r}')
                 swap_record = {'at_time_s': t, 'from': controller, 'to': swap_to}
-                log(f'  swapped controller {controller} -> {swap_to} at t = {t:.1f} s')
+                log(f'  swap {controller} -> {swap_to} requested at t = {t:.1f} s')
             if monitor.finished:
                 reason = 'finished'
                 break
@@ -258,7 +280,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         if monitor.last_status is not None and 'recorder' in procs:
             stamp = monitor.last_status.header.stamp
             stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-            for topic in ('/kcs/state', STATUS_TOPICS[monitor.controller]):
+            for topic in (TOPIC_STATE, STATUS_TOPICS[monitor.controller]):
                 if not monitor.recorder_has(topic, stamp_ns):
                     log(f'  warning: the recorder did not confirm {topic} up to the end')
     finally:

@@ -109,8 +109,12 @@ def _check_series(time_s: Any, x_L: Any, y_L: Any, rudder_rad: Any) -> Tuple[np.
 def compute_metrics(time_s: np.ndarray, x_L: np.ndarray, y_L: np.ndarray,
                     rudder_rad: np.ndarray, waypoints_L: np.ndarray,
                     start_xy_L: Optional[Sequence[float]] = None,
-                    reach_tolerance_L: float = REACH_TOLERANCE_L) -> Dict[str, Any]:
+                    reach_tolerance_L: float = REACH_TOLERANCE_L,
+                    cte_L: Optional[np.ndarray] = None) -> Dict[str, Any]:
     """Metrics of one run from plain arrays of T samples.
+
+    ``cte_L`` (T,): the caller's distance to the polyline, when it has computed it already
+    (the comparison draws it too); else computed here with `path_cross_track_error_L`.
 
     time_s [s], x_L / y_L [L, NED], rudder_rad [rad] (T,); waypoints_L (M, 2) [L]; the
     polyline starts at ``start_xy_L`` (default: the first sample). Returns floats/ints:
@@ -124,7 +128,8 @@ def compute_metrics(time_s: np.ndarray, x_L: np.ndarray, y_L: np.ndarray,
         raise ValueError("waypoints_L must hold at least one finite (x_L, y_L) row")
     start = (x[0], y[0]) if start_xy_L is None else start_xy_L
     xy = np.column_stack((x, y))
-    cte = path_cross_track_error_L(xy, polyline_L(start, wp))
+    cte = path_cross_track_error_L(xy, polyline_L(start, wp)) if cte_L is None \
+        else np.asarray(cte_L, dtype=float).reshape(len(t))
     rms_cte = float(np.sqrt(np.mean(cte * cte)))
     max_cte = float(np.max(cte))
     d_delta = np.diff(delta)
