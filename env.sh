@@ -21,6 +21,9 @@ fi
 # shellcheck disable=SC1091
 source "$_kcs_root/ros2_ws/install/local_setup.bash"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# Every discovery slot of a domain in Fast DDS's initial peers (see the profile's comments and
+# docs/architecture.md, "DDS discovery"); a profile set before is kept.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_kcs_root/ros2_ws/src/kcs_bringup/config/fastdds_localhost.xml}"
 export NUMBA_CACHE_DIR="$_kcs_root/.cache/numba"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 export KCS_ROOT="$_kcs_root"

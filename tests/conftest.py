@@ -18,6 +18,35 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 import roskit  # noqa: E402
+from kcs_bringup.processes import dds_environment  # noqa: E402
+
+# The project's Fast DDS profile (every discovery slot reachable), for this process too.
+os.environ.update(dds_environment())
+
+#: Lock files that reserve a ROS domain for one test session on this machine (held open).
+DOMAIN_LOCK_DIR = Path(os.environ.get('KCS_DOMAIN_LOCK_DIR', '/tmp/kcs_ros_domains'))
+_domain_lock = None
+
+
+def _reserve_domain(domain: int) -> bool:
+    """Take the machine-wide lock of ``domain`` for this session (False if another has it).
+
+    A graph probe alone cannot tell: another session between two graph tests shows no node.
+    """
+    import fcntl
+
+    global _domain_lock
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    fd = open(DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fd.close()
+        return False
+    if _domain_lock is not None:
+        _domain_lock.close()
+    _domain_lock = fd
+    return True
 
 
 def _free_domain_id() -> int:
@@ -30,7 +59,9 @@ def _free_domain_id() -> int:
 
     candidates = list(range(1, 101))
     random.Random(os.getpid()).shuffle(candidates)
-    for domain in candidates[:20]:
+    for domain in candidates[:40]:
+        if not _reserve_domain(domain):
+            continue   # another test session of this machine holds it
         context = Context()
         rclpy.init(context=context, domain_id=domain)
         try:
@@ -46,7 +77,7 @@ def _free_domain_id() -> int:
             rclpy.try_shutdown(context=context)
         if not busy:
             return domain
-    return candidates[0]
+    return candidates[0]   # nothing free: say so in the header (domain shared)
 
 
 # This session's own domain, inherited by every node process it starts, so that parallel runs
@@ -56,7 +87,8 @@ os.environ['ROS_DOMAIN_ID'] = os.environ.get('KCS_TEST_DOMAIN_ID') or str(_free_
 
 def pytest_report_header(config):
     return (f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
+            f"FASTRTPS_DEFAULT_PROFILES_FILE={os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')}")
 
 
 def pytest_sessionfinish(session, exitstatus):

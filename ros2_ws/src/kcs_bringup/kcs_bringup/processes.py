@@ -17,6 +17,35 @@ from typing import Iterable, List, Optional, Sequence
 
 _RUNNING: List['NodeProcess'] = []
 
+#: The project's Fast DDS profile (see its comments): every discovery slot of a domain in the
+#: initial peers, so that no participant of the graph is out of reach under LOCALHOST.
+DDS_PROFILE = 'fastdds_localhost.xml'
+
+
+def dds_profile_path() -> Optional[Path]:
+    """The installed Fast DDS profile of kcs_bringup (the source tree's without an install)."""
+    from kcs_sim.share import share_file
+
+    installed = share_file('kcs_bringup', 'config', DDS_PROFILE)
+    if installed is not None:
+        return installed
+    source = Path(__file__).resolve().parents[1] / 'config' / DDS_PROFILE
+    return source if source.is_file() else None
+
+
+def dds_environment(env: Optional[dict] = None) -> dict:
+    """``env`` (default: os.environ) with the project's DDS settings where they are unset:
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and FASTRTPS_DEFAULT_PROFILES_FILE = the profile.
+
+    A profile the user set is kept. Call before any rclpy context of the process exists.
+    """
+    out = dict(os.environ if env is None else env)
+    out.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    profile = dds_profile_path()
+    if profile is not None and not out.get('FASTRTPS_DEFAULT_PROFILES_FILE'):
+        out['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
+    return out
+
 
 def ros2_command() -> str:
     """The `ros2` on PATH (the real ros2cli where it exists, else tools/bin/ros2)."""
@@ -45,8 +74,7 @@ class NodeProcess:
         log_dir.mkdir(parents=True, exist_ok=True)
         self.log_path = log_dir / f'{self.name}-{os.getpid()}-{len(_RUNNING)}.log'
         self._log = open(self.log_path, 'wb')
-        full_env = dict(os.environ)
-        full_env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        full_env = dds_environment()
         full_env['PYTHONUNBUFFERED'] = '1'
         full_env.update(env or {})
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,

@@ -27,7 +27,7 @@ import yaml
 
 from kcs_guidance.paths import ScenarioError, load_scenario
 from kcs_sim import constants as c
-from kcs_bringup.processes import NodeProcess
+from kcs_bringup.processes import NodeProcess, dds_environment
 
 CONTROLLERS = ('pd', 'ddpg')
 STATUS_TOPICS = {'pd': '/kcs/guidance', 'ddpg': '/kcs/agent/status'}
@@ -301,7 +301,7 @@ def main(argv=None) -> int:
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
     args = parser.parse_args(argv)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.update(dds_environment())   # before the monitor's rclpy context exists
     try:
         summary = run_scenario(args.scenario, args.controller, Path(args.out), mode=args.mode,
                                speed_up=args.speed_up, time_limit_s=args.time_limit_s,

@@ -148,7 +148,10 @@ class LogClock:
     * A message that carries a stamp (header or Clock) is logged at that stamp when it is
       simulation time: ``0 < stamp < SIM_STAMP_LIMIT_NS``. Larger stamps are wall time (a node
       without use_sim_time) and 0 is an unset header: those, and messages without a stamp, are
-      logged at the latest simulation time known (0 before any).
+      logged at the latest simulation time known (0 before any). For the topics whose stamps
+      are simulation time from step 0 on (``zero_is_time``: the ship state, the commands, the
+      controllers' status, /clock) a stamp of 0 is the start of the run, not an unset header:
+      the first state of a burst taken after later /clock messages still goes to t = 0.
     * The simulation time known is advanced by /clock (``on_clock``) and by the stamps of
       /kcs/state (``on_sim_stamp``; the simulator stamps it with the time it also sends on
       /clock, and the two topics may be taken in either order).
@@ -187,9 +190,10 @@ class LogClock:
         """The latest simulation time known, on the bag timeline."""
         return 0 if self.sim_ns is None else self.offset_ns + self.sim_ns
 
-    def stamp_ns(self, own_ns: Optional[int]) -> int:
-        """Bag timestamp of a message whose own stamp is ``own_ns`` (None: it has none)."""
-        if self._is_sim(own_ns):
+    def stamp_ns(self, own_ns: Optional[int], zero_is_time: bool = False) -> int:
+        """Bag timestamp of a message whose own stamp is ``own_ns`` (None: it has none);
+        ``zero_is_time``: a stamp of 0 is simulation time 0 (see the class docstring)."""
+        if self._is_sim(own_ns) or (zero_is_time and own_ns == 0):
             return self.offset_ns + own_ns
         return self.now_ns()
 

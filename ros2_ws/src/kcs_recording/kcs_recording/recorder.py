@@ -9,7 +9,8 @@ clock). Messages are received as CDR bytes (raw subscriptions) and written uncha
 arrive, with rosbags' MCAP writer; the kcs_interfaces definitions are registered in the
 typestore so that the MCAP holds their schemas. QoS follows the publishers: the latched
 /kcs/path is taken TRANSIENT_LOCAL, the streams RELIABLE with a deep history (1000) so that a
-lockstep run at hundreds of messages per second loses nothing.
+lockstep run at hundreds of messages per second loses nothing (the QoS profiles are
+kcs_sim.node_utils', one definition).
 
 Bag timestamps (`timestamps:=sim`, the default): the simulation time a message belongs to: its
 own stamp (header, Clock) when that is simulation time, else the latest simulation time known
@@ -42,12 +43,13 @@ from typing import Dict, List, Optional
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from kcs_recording import bag_io
 from kcs_sim import messages as m
-from kcs_sim.node_utils import ParamSpec, StartupError, declare_parameters, run_node
+from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
+                                declare_parameters, qos_like, run_node)
 
 #: Topics of the project with their types: subscribed at start (no discovery delay).
 KNOWN_TOPICS = {
@@ -62,9 +64,13 @@ KNOWN_TOPICS = {
 LATCHED_TOPICS = (m.TOPIC_PATH,)
 #: Published TRANSIENT_LOCAL with a deep history (kcs_sim.node_utils.QOS_HISTORY): subscribed
 #: the same way, so that a recorder matched a moment late still gets the whole run.
-HISTORY_TOPICS = (m.TOPIC_STATE, m.TOPIC_GUIDANCE, '/kcs/agent/status')
+HISTORY_TOPICS = (m.TOPIC_STATE, m.TOPIC_GUIDANCE, m.TOPIC_AGENT_STATUS)
+#: Stamped with simulation time from step 0 on: a stamp of 0 there is t = 0 (bag_io.LogClock).
+SIM_STAMPED_TOPICS = (m.TOPIC_CLOCK, m.TOPIC_STATE, m.TOPIC_RUDDER, m.TOPIC_ODOM,
+                      m.TOPIC_GUIDANCE, m.TOPIC_AGENT_STATUS)
 DISCOVERY_PERIOD_S = 0.5
-HISTORY_DEPTH = 1000
+#: Reader depth of latched topics: a path replaced twice in a row is not overwritten unread.
+LATCHED_DEPTH = 10
 DEFAULT_TOPICS = ['/kcs/*', m.TOPIC_CLOCK]
 
 PARAMS = [
@@ -164,16 +170,12 @@ class RecorderNode(Node):
 
     @staticmethod
     def _default_qos(topic: str) -> QoSProfile:
+        """The graph's own QoS of a project topic (kcs_sim.node_utils), deep for a reader."""
         if topic in HISTORY_TOPICS:
-            return QoSProfile(depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              history=HistoryPolicy.KEEP_LAST)
+            return QOS_HISTORY
         if topic in LATCHED_TOPICS:
-            return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              history=HistoryPolicy.KEEP_LAST)
-        return QoSProfile(depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+            return qos_like(QOS_LATCHED, depth=LATCHED_DEPTH)
+        return QOS_STREAM
 
     def _adapted_qos(self, topic: str) -> Optional[QoSProfile]:
         """QoS that matches every current publisher of ``topic`` (None if there is none)."""
@@ -183,13 +185,12 @@ class RecorderNode(Node):
         reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                       for i in infos)
-        return QoSProfile(
-            depth=10 if latched and topic not in HISTORY_TOPICS else HISTORY_DEPTH,
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE if reliable
-            else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-            else DurabilityPolicy.VOLATILE)
+        if latched:
+            qos = QOS_HISTORY if topic in HISTORY_TOPICS else qos_like(QOS_LATCHED,
+                                                                      depth=LATCHED_DEPTH)
+        else:
+            qos = QOS_STREAM
+        return qos if reliable else qos_like(qos, reliability=ReliabilityPolicy.BEST_EFFORT)
 
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         try:
@@ -260,7 +261,7 @@ class RecorderNode(Node):
                 self.clock_log.on_clock(own_ns)
             elif own_ns is not None and topic == m.TOPIC_STATE:
                 self.clock_log.on_sim_stamp(own_ns)
-            stamp_ns = self.clock_log.stamp_ns(own_ns)
+            stamp_ns = self.clock_log.stamp_ns(own_ns, zero_is_time=topic in SIM_STAMPED_TOPICS)
         else:
             stamp_ns = time.time_ns()
         self.writer.write(self._connection(topic), stamp_ns, data)
@@ -288,7 +289,15 @@ class RecorderNode(Node):
         return response
 
     def _take_pending(self) -> list:
-        """Take what every subscription holds: [(received ns, topic, CDR bytes)]."""
+        """Take what every subscription holds: [(received ns, topic, CDR bytes)].
+
+        Not a public rclpy API: rclpy has no public "take" on a Subscription. This is the call
+        its own executor makes (rclpy/executors.py, ``_take_subscription``:
+        ``sub.handle.take_message(sub.msg_type, sub.raw)``); taking the backlog in one callback
+        spares an executor cycle per message, which a lockstep run at hundreds of steps per
+        second needs. If a later rclpy renames or changes it, the call raises, the loop below
+        stops, and every message still comes through its own callback (slower, none lost).
+        """
         pending = []
         for topic, sub in self._subs.items():
             while True:

@@ -24,12 +24,13 @@ from typing import Dict, Optional
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from kcs_recording import bag_io
 from kcs_sim import messages as m
-from kcs_sim.node_utils import ParamSpec, StartupError, declare_parameters, run_node
-from kcs_recording.recorder import HISTORY_DEPTH, HISTORY_TOPICS, LATCHED_TOPICS, msg_class
+from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
+                                declare_parameters, qos_like, run_node)
+from kcs_recording.recorder import HISTORY_TOPICS, LATCHED_DEPTH, LATCHED_TOPICS, msg_class
 
 PARAMS = [
     ParamSpec('bag', '', 'rosbag2 folder to replay, e.g. runs/ellipse_calm_pd', read_only=True,
@@ -85,19 +86,13 @@ class ReplayNode(Node):
             f'{", looping" if p["loop"] else ""}')
 
     def _qos(self, topic: str) -> QoSProfile:
-        if topic in HISTORY_TOPICS:   # as the live graph publishes them
-            return QoSProfile(depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              history=HistoryPolicy.KEEP_LAST)
+        """As the live graph publishes the topic (kcs_sim.node_utils), or as recorded."""
+        if topic in HISTORY_TOPICS:
+            return QOS_HISTORY
         offered = self._offered_durabilities(topic)
         latched = topic in LATCHED_TOPICS or (offered and all(d == 'transient_local'
                                                              for d in offered))
-        if latched:
-            return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              history=HistoryPolicy.KEEP_LAST)
-        return QoSProfile(depth=HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+        return qos_like(QOS_LATCHED, depth=LATCHED_DEPTH) if latched else QOS_STREAM
 
     def _offered_durabilities(self, topic: str) -> list:
         from rosbags.rosbag2 import Reader

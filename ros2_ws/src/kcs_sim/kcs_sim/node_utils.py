@@ -42,6 +42,18 @@ QOS_HISTORY = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 
+
+
+def qos_like(profile: QoSProfile, **changes) -> QoSProfile:
+    """A copy of ``profile`` with some policies changed (``depth=10``, ``reliability=...``):
+    the QoS of a passive reader (recorder, replay) derived from the graph's, not rebuilt."""
+    out = QoSProfile(history=profile.history, depth=profile.depth,
+                     reliability=profile.reliability, durability=profile.durability)
+    for name, value in changes.items():
+        setattr(out, name, value)
+    return out
+
+
 class StartupError(RuntimeError):
     """A node cannot start (an invalid parameter, a bad file); the message says why."""
 

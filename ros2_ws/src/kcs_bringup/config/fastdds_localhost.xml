@@ -1,0 +1,36 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  Fast DDS participant profile of the KCS graph (FASTRTPS_DEFAULT_PROFILES_FILE; set by env.sh
+  and by kcs_bringup.processes for every node it starts).
+
+  Why: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, rmw_fastrtps (Jazzy) clears the multicast
+  discovery locators, replaces the built-in transports by shared memory plus a UDPv4 transport
+  with maxInitialPeersRange = 32, and makes 127.0.0.1 the only initial peer. A participant then
+  announces itself (SPDP) only to the discovery ports of participant slots 0..31 of its domain
+  on this host, and to the participants that announced themselves to it. Slots are taken per
+  domain, lowest free first; two participants that both hold a slot of 32 or more never meet,
+  silently (measured: with 31 other participants in the domain, a recorder at slot 32 and a
+  replay at slot 33 stayed unmatched; see docs/architecture.md, "DDS discovery").
+
+  What: one more UDPv4 transport whose initial peers cover every slot a domain can have
+  (ports 7400 + 250 d + 10 + 2 slot stay below the next domain for slot < 120). rmw_fastrtps
+  keeps the transports of this profile and adds its own; discovery still goes to 127.0.0.1
+  only (no multicast locator), so the graph stays on this machine.
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>kcs_udp_all_slots</transport_id>
+      <type>UDPv4</type>
+      <maxInitialPeersRange>120</maxInitialPeersRange>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="kcs_localhost" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>kcs_udp_all_slots</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
