@@ -279,3 +279,45 @@ def test_unwritable_destination_is_refused(node_process, tmp_path):
     missing = node_process('kcs_recording', 'recorder', name='recorder_no_output')
     assert missing.wait_exit(30) == 2
     assert "invalid parameter 'output'" in missing.output()
+
+
+def test_sigkilled_recording_keeps_all_but_its_last_second(node_process, ros_node, tmp_path):
+    """SIGKILL after a few seconds of a steady stream: `recover` keeps every state up to at
+    most about one second (FLUSH_PERIOD_S plus a chunk in flight) before the kill."""
+    import time
+
+    from kcs_interfaces.msg import ShipState
+    from kcs_recording.bag_io import BagError, open_bag, read_run
+    from kcs_recording.recover import main as recover_main
+    from kcs_sim import messages as m
+    from kcs_sim.node_utils import QOS_HISTORY
+
+    pub = ros_node.create_publisher(ShipState, m.TOPIC_STATE, QOS_HISTORY)
+    bag = tmp_path / 'killed'
+    rec = node_process('kcs_recording', 'recorder', params={'output': str(bag),
+                                                            'topics': ['/kcs/state']})
+    ex = ros_node.executor_
+    assert recorder_listens(ros_node, ['/kcs/state']), rec.output()
+    rate_hz, sent_at = 100.0, []
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 4.0:        # a steady stream, 4 s of wall time
+        k = len(sent_at)
+        s = ShipState(step=k)
+        s.header.stamp = m.seconds_to_stamp(0.1 * k)
+        pub.publish(s)
+        sent_at.append(time.monotonic())
+        roskit.wait_until(lambda: False, 1.0 / rate_hz, executor=ex)   # pace the stream
+    killed_at = time.monotonic()
+    rec._signal_group(signal.SIGKILL)
+    assert rec.wait_exit(10) is not None
+    with pytest.raises(BagError, match='recover'):
+        open_bag(bag)                                       # unfinished: says how to recover
+
+    assert recover_main([str(bag)]) == 0
+    run = read_run(tmp_path / 'killed_recovered')
+    steps = run.state.step.tolist()
+    assert steps == list(range(len(steps)))                 # a prefix, nothing missing inside
+    lost_s = killed_at - sent_at[len(steps) - 1] if steps else killed_at - t0
+    assert lost_s <= 1.5, (len(steps), len(sent_at), lost_s)
+    assert recover_main([str(bag)]) == 2                    # the destination exists now
+    assert recover_main([str(tmp_path / 'nothing')]) == 2

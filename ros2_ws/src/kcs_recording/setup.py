@@ -20,6 +20,7 @@ setup(
         'console_scripts': [
             'recorder = kcs_recording.recorder:main',
             'replay = kcs_recording.replay:main',
+            'recover = kcs_recording.recover:main',
         ],
     },
 )

@@ -220,7 +220,8 @@ def _metadata(path: Path) -> dict:
         mcaps = sorted(path.glob('*.mcap'))
         if mcaps:
             raise BagError(f'{meta_path}: missing: the recording in {mcaps[0]} was not finished '
-                           '(the recorder was killed before closing it)')
+                           '(the recorder was killed before closing it; `ros2 run kcs_recording recover '
+                           f'{path}` keeps its complete chunks)')
         raise BagError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
     try:
         meta = yaml.safe_load(meta_path.read_text())

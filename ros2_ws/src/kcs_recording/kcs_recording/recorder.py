@@ -69,6 +69,8 @@ HISTORY_TOPICS = (m.TOPIC_STATE, m.TOPIC_GUIDANCE, m.TOPIC_AGENT_STATUS)
 SIM_STAMPED_TOPICS = (m.TOPIC_CLOCK, m.TOPIC_STATE, m.TOPIC_RUDDER, m.TOPIC_ODOM,
                       m.TOPIC_GUIDANCE, m.TOPIC_AGENT_STATUS)
 DISCOVERY_PERIOD_S = 0.5
+#: Wall seconds between two MCAP chunks written to disk: what a SIGKILL can cost at most.
+FLUSH_PERIOD_S = 0.5
 #: Reader depth of latched topics: a path replaced twice in a row is not overwritten unread.
 LATCHED_DEPTH = 10
 DEFAULT_TOPICS = ['/kcs/*', m.TOPIC_CLOCK]
@@ -138,6 +140,7 @@ class RecorderNode(Node):
         self._last_stamp: Dict[str, Optional[int]] = {}
         self.writer = None
         self._closed = False
+        self._flush_broken = False
         self._out = out
         self._open_writer(out)
         try:
@@ -147,6 +150,7 @@ class RecorderNode(Node):
             self._discover()
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(DISCOVERY_PERIOD_S, self._discover, clock=steady)
+            self.create_timer(FLUSH_PERIOD_S, self._flush_chunk, clock=steady)
             self.create_service(Trigger, '~/status', self._on_status)
         except BaseException:
             self.close()
@@ -267,6 +271,27 @@ class RecorderNode(Node):
         self.writer.write(self._connection(topic), stamp_ns, data)
         self.counts[topic] = self.counts.get(topic, 0) + 1
         self._last_stamp[topic] = own_ns
+
+    def _flush_chunk(self) -> None:
+        """Close the pending MCAP chunk and write it to disk (the timer, every FLUSH_PERIOD_S).
+
+        rosbags' MCAP writer closes a chunk only at 1 MiB (minutes of a run) and has no public
+        flush: a recorder killed with SIGKILL would leave a 0-byte file. This reaches into it
+        (``Writer.storage``: ``close_chunk()``, ``bio``), as of rosbags 0.10/0.11; if a later
+        version changes them, the AttributeError is logged once and chunks stay at 1 MiB
+        (everything still recorded, only less of it survives a SIGKILL).
+        """
+        storage = getattr(self.writer, 'storage', None)
+        if self._closed or storage is None or self._flush_broken:
+            return
+        try:
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+                storage.bio.flush()
+        except AttributeError as exc:
+            self._flush_broken = True
+            self.get_logger().warning(f'cannot flush MCAP chunks with this rosbags ({exc}): '
+                                      'a SIGKILL loses up to 1 MiB of the recording')
 
     def status(self) -> dict:
         """Output folder and, per subscribed topic: messages written, the last one's stamp,
