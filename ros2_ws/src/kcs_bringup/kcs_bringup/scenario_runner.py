@@ -27,10 +27,11 @@ import yaml
 
 from kcs_guidance.paths import ScenarioError, load_scenario
 from kcs_sim import constants as c
+from kcs_sim import messages as m
 from kcs_bringup.processes import NodeProcess, dds_environment
 
 CONTROLLERS = ('pd', 'ddpg')
-STATUS_TOPICS = {'pd': '/kcs/guidance', 'ddpg': '/kcs/agent/status'}
+STATUS_TOPICS = {'pd': m.TOPIC_GUIDANCE, 'ddpg': m.TOPIC_AGENT_STATUS}
 
 
 def scenario_labels(scenario) -> Dict[str, str]:
@@ -123,7 +124,7 @@ class Monitor:
     def sim_time_s(self) -> float:
         """Simulation time of the last status of the active controller [s]."""
         s = self.last_status
-        return 0.0 if s is None else s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
+        return 0.0 if s is None else m.stamp_to_seconds(s.header.stamp)
 
     def set_controller(self, name: str) -> bool:
         """Swap the simulator's controller through its parameter service."""
@@ -258,7 +259,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         if monitor.last_status is not None and 'recorder' in procs:
             stamp = monitor.last_status.header.stamp
             stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-            for topic in ('/kcs/state', STATUS_TOPICS[monitor.controller]):
+            for topic in (m.TOPIC_STATE, STATUS_TOPICS[monitor.controller]):
                 if not monitor.recorder_has(topic, stamp_ns):
                     log(f'  warning: the recorder did not confirm {topic} up to the end')
     finally:
@@ -300,13 +301,16 @@ def main(argv=None) -> int:
                         help='swap the controller at this simulated time [s]')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
+    parser.add_argument('--attempts', type=int, default=3,
+                        help='start a graph that never started again, up to this many times '
+                             'in all (1: no retry)')
     args = parser.parse_args(argv)
     os.environ.update(dds_environment())   # before the monitor's rclpy context exists
     try:
         summary = run_scenario(args.scenario, args.controller, Path(args.out), mode=args.mode,
                                speed_up=args.speed_up, time_limit_s=args.time_limit_s,
                                swap_at_s=args.swap_at_s, swap_to=args.swap_to,
-                               agent_model=args.agent_model)
+                               agent_model=args.agent_model, attempts=max(1, args.attempts))
     except (ScenarioError, FileExistsError, ValueError, RuntimeError) as exc:
         print(f'run_scenario: {exc}', file=sys.stderr)
         return 2
