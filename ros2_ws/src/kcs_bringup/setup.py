@@ -11,6 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/foxglove',
          ['foxglove/kcs_live.json', 'foxglove/kcs_bag.json']),
+        ('share/' + package_name + '/config', ['config/fastdds_localhost.xml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
