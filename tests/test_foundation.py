@@ -163,8 +163,13 @@ def test_stopped_node_leaves_no_process(node_process):
 def test_node_processes_keep_dds_on_this_machine_in_the_session_domain(node_process):
     """What a started node really runs with (its /proc environment), not what we set here."""
     sim = node_process('kcs_sim', 'simulator')
+    proc = Path(f'/proc/{sim.pid}')
+    # The front-end execs the node's Python: read the environment of that final program
+    # (during an exec the file reads empty).
+    assert roskit.wait_until(lambda: b'kcs_sim/simulator' in (proc / 'cmdline').read_bytes()
+                             and (proc / 'environ').read_bytes(), 30), sim.output()
     env = dict(item.split('=', 1) for item in
-               Path(f'/proc/{sim.pid}/environ').read_text().split('\0') if '=' in item)
+               (proc / 'environ').read_text().split('\0') if '=' in item)
     assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
     # The session's private domain (conftest), never the shared default 0.
     assert env.get('ROS_DOMAIN_ID') == os.environ['ROS_DOMAIN_ID'] != '0'

@@ -10,7 +10,7 @@ It behaves like the real command for the verbs this project's README uses:
                                             (tools/ros2_introspect.py)
 
 A node that is not in the graph is answered "Node not found" once the graph was watched for
-it (ros2_introspect.wait_for_node: 1.2 s after other nodes became visible); the
+it (ros2_introspect.wait_for_node: once the visible graph stayed unchanged for 2 s); the
 service wait only starts once the node is there.
 
 Error words and exit codes follow ros2cli (Jazzy): "Package 'x' not found" and

@@ -23,9 +23,9 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import yaml
 
-DEFAULT_SPIN_S = 1.0
+DEFAULT_SPIN_S = 3.0   #: longest wait for the graph (it ends early once it stays the same)
 #: Seconds to look for a named node before "Node not found".
-NODE_SEARCH_S = 1.2
+NODE_SEARCH_S = 2.0
 
 
 class _Session:
@@ -64,21 +64,23 @@ def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
     No daemon holds the graph here, so a new participant needs a moment to discover it (on
     this loopback-only set-up at once, or after 1.5-2 s on a loaded machine). "Not there" is
     concluded NODE_SEARCH_S after other nodes became visible (the graph was seen and the node
-    is not in it); while nothing is visible it waits up to ``timeout_s``.
+    is not in it) and stayed the same (no node still arriving); while nothing is visible it
+    waits up to ``timeout_s``.
     """
     import rclpy
 
     wanted = node_name if node_name.startswith('/') else '/' + node_name
     start = time.monotonic()
-    seen_at = None
+    last, changed_at = (), None
     while True:
-        names = full_node_names(node)
+        names = tuple(full_node_names(node))
         if wanted in names:
             return True
         now = time.monotonic()
-        if names and seen_at is None:
-            seen_at = now
-        if now - start >= timeout_s or (seen_at is not None and now - seen_at >= NODE_SEARCH_S):
+        if names != last:          # still discovering: the window starts again
+            last, changed_at = names, now
+        settled = bool(names) and now - changed_at >= NODE_SEARCH_S
+        if now - start >= timeout_s or settled:
             return False
         rclpy.spin_once(node, timeout_sec=0.05)
 
@@ -93,7 +95,7 @@ def _discover(session: _Session, seconds: float) -> None:
                tuple(n for n, _ in session.node.get_topic_names_and_types()))
         if now != last:
             last, stable_since = now, time.monotonic()
-        elif now[0] and time.monotonic() - stable_since > 0.4:
+        elif now[0] and time.monotonic() - stable_since > 0.6:
             return
 
 
