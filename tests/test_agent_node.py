@@ -43,6 +43,42 @@ def test_agent_graph_reaches_a_waypoint_and_equals_in_process(node_process, ros_
     assert ref.termination == 'finished'
     x, y = roskit.assert_same_track(seq, ref)
     assert math.hypot(x[-1] - 10.0, y[-1] - 10.0) < 0.5
+    _assert_status_is_the_controllers_errors(sc, seq, status.messages)
+
+
+def _assert_status_is_the_controllers_errors(sc, seq, statuses):
+    """Each /kcs/agent/status equals the errors of an in-process DDPGController fed the same
+    states (cross-track, along-track, distance in m; chi_e; the segment course; the index)."""
+    import numpy as np
+
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_sim import constants as c
+    from kcs_sim import messages as m
+    from kcs_sim.model import X, Y
+
+    ctrl = DDPGController.from_file()
+    by_step = {s.step: s for s in statuses}
+    compared = 0
+    for k, msg in enumerate(seq):
+        state = m.state_nd_from_msg(msg)
+        if k == 0:
+            start = state.copy()
+            start[X], start[Y] = sc.start_x_L, sc.start_y_L
+            ctrl.reset(sc.waypoints_L, start)
+        ctrl.act(state, 0.3)
+        err, st = ctrl.last_errors, by_step.get(msg.step)
+        if st is None:
+            continue
+        compared += 1
+        np.testing.assert_allclose(
+            [st.cross_track_error_m, st.along_track_m, st.distance_to_waypoint_m,
+             st.course_error_rad, st.desired_heading_rad],
+            [err.cross_track_error_L * c.L_M, err.along_track_L * c.L_M,
+             err.distance_to_waypoint_L * c.L_M, err.course_error_rad, err.path_angle_rad],
+            rtol=0, atol=1e-9)
+        assert st.active_waypoint_index == err.active_index
+    assert compared >= len(seq) - 1
+    assert any(abs(s.cross_track_error_m) > 1.0 for s in statuses)   # not zeros
 
 
 def test_agent_refuses_a_missing_weights_file(node_process, tmp_path):

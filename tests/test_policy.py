@@ -109,3 +109,56 @@ def test_shipped_policy_loads_and_reaches_quadrant_1():
     res = run_closed_loop("quadrant_1", ctrl)
     assert res.termination == "finished" and res.metrics["completed"]
     assert np.hypot(res.x_L[-1] - 10.0, res.y_L[-1] - 10.0) <= 1.0
+
+
+@pytest.mark.parametrize("hidden, problem", [
+    ([-5, 64], r"each hidden width must be an integer in \[1, 4096\], got '-5'"),
+    ([20000, 20000], r"each hidden width must be an integer in \[1, 4096\]"),
+    ([4096, 4096, 4096], r"\d+ parameters, over the limit of 4000000"),
+    ("64", r"hidden must be a list"),
+    ([64.5], r"each hidden width must be an integer"),
+])
+def test_network_shapes_outside_sane_bounds_are_refused_before_allocation(tmp_path, hidden,
+                                                                           problem,
+                                                                           monkeypatch):
+    from kcs_drl_agent import policy
+
+    _, meta, _ = _saved(tmp_path)
+    md = json.loads(meta.read_text())
+    md["hidden"] = hidden
+    meta.write_text(json.dumps(md))
+
+    def no_network(*args, **kwargs):
+        raise AssertionError("a network was allocated before the shapes were checked")
+    monkeypatch.setattr(policy, "Actor", no_network)
+    with pytest.raises(PolicyLoadError, match=r"p\.json: bad network description: " + problem):
+        load_policy(meta)
+
+
+def test_deeply_nested_or_oversized_metadata_is_refused(tmp_path):
+    from kcs_drl_agent import policy
+
+    _, meta, _ = _saved(tmp_path)
+    meta.write_text("[" * 100000 + "]" * 100000)
+    with pytest.raises(PolicyLoadError, match=r"p\.json: metadata JSON nested too deeply"):
+        load_policy(meta)
+    meta.write_text(" " * (policy.MAX_METADATA_BYTES + 1))
+    with pytest.raises(PolicyLoadError, match=r"p\.json: \d+ bytes, over the limit"):
+        load_policy(meta)
+
+
+def test_agent_exits_2_for_a_negative_hidden_size(tmp_path):
+    import subprocess
+    import sys
+
+    _, meta, _ = _saved(tmp_path)
+    md = json.loads(meta.read_text())
+    md["hidden"] = [-5, 64]
+    meta.write_text(json.dumps(md))
+    code = ("import sys; from kcs_drl_agent.agent_node import main; "
+            "sys.exit(main(['--ros-args', '-p', 'model:=' + sys.argv[1]]))")
+    out = subprocess.run([sys.executable, "-c", code, str(meta)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert "invalid parameter 'model'" in out.stderr and "hidden width" in out.stderr
+    assert "Traceback" not in out.stderr

@@ -1,6 +1,7 @@
 """Tests of `ros2 run kcs_recording replay` and of the bag checks of bag_io (headless)."""
 from __future__ import annotations
 
+import re
 import shutil
 import time
 from pathlib import Path
@@ -201,10 +202,37 @@ def test_open_bag_names_the_file_of_every_bad_recording(good_bag, tmp_path):
     with pytest.raises(BagError, match="storage 'sqlite3' is not MCAP"):
         open_bag(sqlite)
 
+    numbered = tmp_path / 'numbered'
+    shutil.copytree(good_bag, numbered)
+    meta = numbered / 'metadata.yaml'
+    text, n = re.subn(r'relative_file_paths:\n(\s*- [^\n]*\n)+', 'relative_file_paths: 5\n',
+                      meta.read_text())
+    assert n == 1
+    meta.write_text(text)
+    with pytest.raises(BagError, match=r'relative_file_paths must be a list of file names, '
+                       r'got 5'):
+        open_bag(numbered)
+    from kcs_bringup.compare import main as compare_main
+    assert compare_main(['--runs', str(numbered), '--out', str(tmp_path / 'rep')]) == 2
+
     from rosgraph_msgs.msg import Clock
     foreign = write_bag(tmp_path / 'foreign', [('/clock', Clock(), 1), ('/chatter', Clock(), 2)])
     with pytest.raises(BagError, match=f'{foreign}: no /kcs topics'):
         open_bag(foreign)
+
+
+def test_replay_refuses_a_project_topic_of_another_type(node_process, tmp_path):
+    from std_msgs.msg import String
+
+    from kcs_recording.bag_io import open_bag, type_mismatches
+
+    bag = write_bag(tmp_path / 'strings', [('/kcs/state', String(data='x'), 1)])
+    assert type_mismatches(open_bag(bag)) == [
+        '/kcs/state: recorded as \'std_msgs/msg/String\', the project publishes '
+        'kcs_interfaces/msg/ShipState']
+    replay = node_process('kcs_recording', 'replay', params={'bag': str(bag)})
+    assert replay.wait_exit(30) == 2
+    assert '/kcs/state: recorded as' in replay.output() and 'Traceback' not in replay.output()
 
 
 def test_replay_refuses_missing_and_truncated_bags(node_process, good_bag, tmp_path):

@@ -3,7 +3,10 @@
 Subscribes /kcs/path (kcs_interfaces/WaypointPath, latched) and /kcs/state
 (kcs_interfaces/ShipState); for each new state publishes /kcs/rudder_command
 (kcs_interfaces/RudderCommand, source "ddpg", step k) and /kcs/agent/status
-(kcs_interfaces/GuidanceStatus: its own waypoint progress, from the shared path core).
+(kcs_interfaces/GuidanceStatus: its own waypoint progress and errors, the controller's
+``last_errors``; desired_heading_rad carries the active segment's course).
+`ros2 param set agent decision_period_s` applies from the next state; the others are
+read-only.
 Everything is :class:`kcs_drl_agent.controller.DDPGController`, the object the in-process
 evaluation drives. Weights load safely (safetensors); a missing, truncated or mismatched file
 ends the node at start with a message naming the file (exit 2), never a random policy. A
@@ -16,13 +19,14 @@ from rclpy.node import Node
 
 from kcs_drl_agent.controller import DDPGController, default_policy_path
 from kcs_drl_agent.policy import PolicyLoadError
+from kcs_guidance.path_messages import receive_path
 from kcs_guidance.waypoints import WaypointManager
 from kcs_sim import constants as c
 from kcs_sim import messages as m
 from kcs_sim.model import X, Y
 from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
-                                run_node)
+                                enable_runtime_changes, run_node)
 
 
 PARAMS = [
@@ -50,6 +54,8 @@ class AgentNode(Node):
         super().__init__('agent')
         p = declare_parameters(self, PARAMS)
         self._p = p
+        # decision_period_s is read at each state: `ros2 param set` applies from the next one
+        enable_runtime_changes(self, self._p)
         path = p['model'] or str(default_policy_path())
         kwargs = {'switch_radius_L': p['switch_radius_L']} if p['switch_radius_L'] > 0 else {}
         if p['observation'].strip():
@@ -73,20 +79,16 @@ class AgentNode(Node):
                                f'{self.controller.switch_radius_L} L)')
 
     def _on_path(self, msg: WaypointPath) -> None:
-        try:
-            start, wp = m.waypoints_L_from_msg(msg)
-            # reset() validates the path (PathError) and checks it against the agent's own
-            # switching radii (ValueError); the controller is only reset at the next state.
+        def check(start, wp):
+            # validates the path and checks it against the agent's own switching radii; the
+            # controller itself is only reset at the next state
             WaypointManager(self.controller.switch_radius_L,
                             self.controller.final_radius_L).reset(wp, start)
-        except ValueError as exc:   # PathError is a ValueError
-            self._warn('path', f"refused path '{msg.name}': {exc}; keeping the previous path",
-                       0.0)
-            return
-        self._path = (start, wp)
-        self._needs_reset = True
-        self._last_step = None
-        self.get_logger().info(f"path '{msg.name}' with {len(wp)} waypoints")
+        got = receive_path(msg, check, self._warn, self.get_logger())
+        if got is not None:
+            self._path = got[:2]
+            self._needs_reset = True
+            self._last_step = None
 
     def _on_state(self, msg: ShipState) -> None:
         if self._path is None:
@@ -111,7 +113,7 @@ class AgentNode(Node):
 
     def _status(self, msg: ShipState) -> GuidanceStatus:
         status = GuidanceStatus(header=msg.header, step=msg.step)
-        err = getattr(self.controller, 'last_errors', None)
+        err = self.controller.last_errors   # the PathErrors of this act (chi_e included)
         if err is not None:
             status.cross_track_error_m = float(err.cross_track_error_L * c.L_M)
             status.along_track_m = float(err.along_track_L * c.L_M)

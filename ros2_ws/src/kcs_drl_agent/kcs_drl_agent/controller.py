@@ -7,6 +7,7 @@ Same protocol as ``kcs_guidance.controllers.PDILOSController`` so that
     ctrl.reset(waypoints_L, state_nd)            # new path from the ship state (7,)
     delta_c_rad = ctrl.act(state_nd, dt_nd)      # float, or None (see ctrl.last_reason)
     ctrl.finished                                # its WaypointManager reached the last point
+    ctrl.last_errors                             # PathErrors of the last act (with chi_e)
 
 Per ``act``: the WaypointManager switching rule and errors, the observation of
 :func:`kcs_drl_agent.observation.observe` (the same function the training environment calls),
@@ -16,6 +17,7 @@ command: ``act`` returns None and ``last_reason`` says why (never a NaN command)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -27,7 +29,7 @@ import torch
 from kcs_drl_agent.action import ActionSpec
 from kcs_drl_agent.observation import CALM, Disturbance, ObservationSpec, observe
 from kcs_drl_agent.policy import Actor, PolicyLoadError, load_policy
-from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, WaypointManager
+from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, PathErrors, WaypointManager
 from kcs_sim.model import STATE_SIZE
 from kcs_sim.share import share_file
 from kcs_sim.state import check_state_nd
@@ -114,6 +116,8 @@ class DDPGController:
         self.disturbance: Disturbance = CALM
         self.last_reason = ""
         self.last_observation: Optional[np.ndarray] = None
+        #: PathErrors of the last ``act`` (course_error_rad = chi_e of the observation), or None
+        self.last_errors: Optional[PathErrors] = None
         self.source = ""
         self._ready = False
 
@@ -155,6 +159,7 @@ class DDPGController:
             self.base.reset(waypoints_L, s)
         self.last_reason = ""
         self.last_observation = None
+        self.last_errors = None
         self._ready = True
 
     @torch.no_grad()
@@ -171,8 +176,9 @@ class DDPGController:
             bad = [i for i in range(STATE_SIZE) if not math.isfinite(s[i])]
             self.last_reason = f"non-finite state component(s) {bad}: no command"
             return None
-        obs, _err, _chi = observe(self.waypoints, s, self.spec, self.disturbance)
+        obs, err, chi_e = observe(self.waypoints, s, self.spec, self.disturbance)
         self.last_observation = obs
+        self.last_errors = dataclasses.replace(err, course_error_rad=float(chi_e))
         if not np.isfinite(obs).all():
             self.last_reason = f"non-finite observation {obs.tolist()}: no command"
             return None

@@ -125,23 +125,54 @@ def save_policy(actor: Actor, path: str | Path, metadata: dict[str, Any]) -> tup
     return weights_path, meta_path
 
 
+#: Sane bounds on a policy file, checked before anything is allocated or parsed further.
+MAX_METADATA_BYTES = 4 * 1024 * 1024
+MAX_WEIGHTS_BYTES = 64 * 1024 * 1024
+MAX_OBS_SIZE = 1024
+MAX_HIDDEN_LAYERS = 8
+MAX_HIDDEN_WIDTH = 4096
+MAX_PARAMETERS = 4_000_000
+
+
 def load_policy(path: str | Path) -> tuple[Actor, dict[str, Any]]:
     """Load an actor and its metadata; raise :class:`PolicyLoadError` on any problem.
 
-    Checks: both files exist; the JSON parses and names this format; the weights file hash
-    matches (truncation, swapped file); the tensors are exactly the ones a network of the
-    declared shape has; the observation size equals the declared observation definition;
-    all weights finite.
+    Checks, in this order and before any network is allocated: both files exist and are within
+    their size limits; the JSON parses (nesting included) and names this format; the network
+    description is within the sane bounds above; the weights file hash matches (truncation,
+    swapped file); the tensors in the file's header are exactly the ones a network of the
+    declared shape has; then the tensors are read and must be finite.
     """
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
     weights_path, meta_path = _paths(path)
-    for p in (meta_path, weights_path):
+    meta = _read_metadata(meta_path, weights_path)
+    want = _network_shapes(meta, meta_path)
+    expected_sha = meta.get("weights_sha256")
+    if expected_sha is not None and _sha256(weights_path) != expected_sha:
+        raise PolicyLoadError(
+            f"{weights_path}: sha256 does not match {meta_path.name} (file truncated, "
+            "modified or from another policy)")
+    tensors = _read_tensors(weights_path, want, meta)
+    actor = Actor(int(meta["obs_size"]), meta["hidden"], meta["activation"],
+                  float(meta["action_scale_rad"]))
+    actor.load_state_dict(tensors)
+    if abs(float(actor.action_scale_rad.item()) - float(meta["action_scale_rad"])) > 1e-6:
+        raise PolicyLoadError(f"{weights_path}: action scale differs from {meta_path.name}")
+    actor.eval()
+    return actor, meta
+
+
+def _read_metadata(meta_path: Path, weights_path: Path) -> dict[str, Any]:
+    """The metadata dict, after the existence, size, JSON and format checks."""
+    for p, limit in ((meta_path, MAX_METADATA_BYTES), (weights_path, MAX_WEIGHTS_BYTES)):
         if not p.is_file():
             raise PolicyLoadError(f"policy file missing: {p}")
+        if p.stat().st_size > limit:
+            raise PolicyLoadError(f"{p}: {p.stat().st_size} bytes, over the limit of {limit} "
+                                  "bytes for a policy file")
     try:
         meta = json.loads(meta_path.read_text())
+    except RecursionError:
+        raise PolicyLoadError(f"{meta_path}: metadata JSON nested too deeply") from None
     except (OSError, ValueError) as exc:
         raise PolicyLoadError(f"{meta_path}: metadata is not valid JSON ({exc})") from exc
     if not isinstance(meta, dict) or meta.get("format") != POLICY_FORMAT:
@@ -149,28 +180,66 @@ def load_policy(path: str | Path) -> tuple[Actor, dict[str, Any]]:
     for key in ("obs_size", "hidden", "activation", "action_scale_rad", "observation"):
         if key not in meta:
             raise PolicyLoadError(f"{meta_path}: metadata lacks '{key}'")
+    return meta
+
+
+def _bounded_int(value: Any, low: int, high: int, what: str, meta_path: Path) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise PolicyLoadError(f"{meta_path}: bad network description: {what} must be an "
+                              f"integer in [{low}, {high}], got {str(value)[:40]!r}")
+    return value
+
+
+def _network_shapes(meta: dict[str, Any], meta_path: Path) -> dict[str, tuple[int, ...]]:
+    """The tensor shapes of the declared actor, computed (nothing allocated); the sizes must
+    be within the sane bounds and agree with the observation definition."""
+    obs_size = _bounded_int(meta["obs_size"], 1, MAX_OBS_SIZE, "obs_size", meta_path)
+    hidden = meta["hidden"]
+    if not isinstance(hidden, list) or not 0 <= len(hidden) <= MAX_HIDDEN_LAYERS:
+        raise PolicyLoadError(f"{meta_path}: bad network description: hidden must be a list "
+                              f"of at most {MAX_HIDDEN_LAYERS} layer widths")
+    widths = [_bounded_int(w, 1, MAX_HIDDEN_WIDTH, "each hidden width", meta_path)
+              for w in hidden]
+    if meta["activation"] not in _ACTIVATIONS:
+        raise PolicyLoadError(f"{meta_path}: bad network description: activation must be one "
+                              f"of {sorted(_ACTIVATIONS)}")
+    scale = meta["action_scale_rad"]
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) \
+            or not (math.isfinite(scale) and scale > 0.0):
+        raise PolicyLoadError(f"{meta_path}: bad network description: action_scale_rad must "
+                              "be a positive number")
     obs_def = meta["observation"]
     names = obs_def.get("names") if isinstance(obs_def, dict) else None
-    if not names or len(names) != int(meta["obs_size"]):
+    if not isinstance(names, list) or len(names) != obs_size:
         raise PolicyLoadError(
-            f"{meta_path}: observation size mismatch: obs_size={meta['obs_size']} but the "
-            f"observation definition has {0 if not names else len(names)} entries")
-    expected_sha = meta.get("weights_sha256")
-    if expected_sha is not None and _sha256(weights_path) != expected_sha:
-        raise PolicyLoadError(
-            f"{weights_path}: sha256 does not match {meta_path.name} (file truncated, "
-            "modified or from another policy)")
+            f"{meta_path}: observation size mismatch: obs_size={obs_size} but the "
+            f"observation definition has {len(names) if isinstance(names, list) else 0} "
+            "entries")
+    shapes: dict[str, tuple[int, ...]] = {}
+    size = obs_size
+    for i, width in enumerate(widths + [1]):
+        shapes[f"net.{2 * i}.weight"], shapes[f"net.{2 * i}.bias"] = (width, size), (width,)
+        size = width
+    shapes["action_scale_rad"] = (1,)
+    total = sum(math.prod(v) for v in shapes.values())
+    if total > MAX_PARAMETERS:
+        raise PolicyLoadError(f"{meta_path}: bad network description: {total} parameters, "
+                              f"over the limit of {MAX_PARAMETERS}")
+    return shapes
+
+
+def _read_tensors(weights_path: Path, want: dict[str, tuple[int, ...]],
+                  meta: dict[str, Any]) -> dict[str, torch.Tensor]:
+    """The file's tensors, once its header's shapes equal ``want``; all must be finite."""
+    from safetensors import SafetensorError, safe_open
+
     try:
-        tensors = load_file(str(weights_path))
+        with safe_open(str(weights_path), framework="pt") as f:
+            got = {k: tuple(f.get_slice(k).get_shape()) for k in f.keys()}
+            if got == want:
+                tensors = {k: f.get_tensor(k) for k in f.keys()}
     except (SafetensorError, OSError, ValueError, RuntimeError) as exc:
         raise PolicyLoadError(f"{weights_path}: cannot read safetensors ({exc})") from exc
-    try:
-        actor = Actor(int(meta["obs_size"]), meta["hidden"], meta["activation"],
-                      float(meta["action_scale_rad"]))
-    except (ValueError, TypeError) as exc:
-        raise PolicyLoadError(f"{meta_path}: bad network description ({exc})") from exc
-    want = {k: tuple(v.shape) for k, v in actor.state_dict().items()}
-    got = {k: tuple(v.shape) for k, v in tensors.items()}
     if want != got:
         missing = sorted(set(want) - set(got))
         extra = sorted(set(got) - set(want))
@@ -185,8 +254,4 @@ def load_policy(path: str | Path) -> tuple[Actor, dict[str, Any]]:
     for k, v in tensors.items():
         if not torch.isfinite(v).all():
             raise PolicyLoadError(f"{weights_path}: tensor '{k}' holds non-finite values")
-    actor.load_state_dict(tensors)
-    if abs(float(actor.action_scale_rad.item()) - float(meta["action_scale_rad"])) > 1e-6:
-        raise PolicyLoadError(f"{weights_path}: action scale differs from {meta_path.name}")
-    actor.eval()
-    return actor, meta
+    return tensors

@@ -16,7 +16,7 @@ Defaults are the paper's: Kp 2.5, Kd 4.0, lookahead 2 L, integral gain 0.05, con
 """
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, Dict, Optional, Protocol, runtime_checkable
 
 import numpy as np
@@ -113,6 +113,16 @@ class ILOSGuidance:
         """New path start_xy_L -> waypoints_L [L]; the integral starts at 0."""
         self.waypoints.reset(waypoints_L, start_xy_L)
         self.ilos.reset()
+
+    def retune(self, config: PDILOSConfig) -> None:
+        """New ILOS gains (lookahead, kappa, integral clamp) from ``config``; the path, the
+        active waypoint and the integral (clamped to the new limit) are kept. The switching
+        radii are not changed (a path was checked against them)."""
+        y_int_L = self.ilos.y_int_L
+        self.ilos = ILOS(config.lookahead_L, config.kappa, config.max_integral_angle_rad)
+        self.ilos.reset(y_int_L)
+        self.config = replace(config, switch_radius_L=self.config.switch_radius_L,
+                              final_radius_L=self.config.final_radius_L)
 
     @property
     def finished(self) -> bool:

@@ -7,21 +7,25 @@ the active waypoint, waypoint index, integral state, finished. The arithmetic is
 :class:`kcs_guidance.controllers.ILOSGuidance`, the same object the in-process PD-ILOS uses,
 so a lockstep ROS run equals the in-process run. An invalid path message is refused with a
 warning and the previous path is kept; a non-finite state produces no output.
+`ros2 param set` on lookahead_L, integral_gain, control_period_s, rudder_limit_deg applies at
+the next state (path, waypoint and integral kept); the radii are read-only.
 """
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 from kcs_interfaces.msg import GuidanceStatus, ShipState, WaypointPath
 from rclpy.node import Node
 
 from kcs_guidance.controllers import CONTROL_PERIOD_ND, ILOSGuidance, PDILOSConfig
+from kcs_guidance.path_messages import receive_path
 from kcs_sim import constants as c
 from kcs_sim import messages as m
 from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
-                                run_node, validate_runtime_change)
+                                enable_runtime_changes, run_node)
 
 _DEFAULTS = PDILOSConfig()
 
@@ -30,9 +34,11 @@ PARAMS = [
               0.1, 100.0),
     ParamSpec('integral_gain', _DEFAULTS.kappa, 'ILOS integral gain kappa [-]', 0.0, 10.0),
     ParamSpec('switch_radius_L', _DEFAULTS.switch_radius_L,
-              'Circle of acceptance of intermediate waypoints [L]', 0.01, 100.0),
+              'Circle of acceptance of intermediate waypoints [L] (a path is checked against '
+              'it when it arrives: read-only)', 0.01, 100.0, read_only=True),
     ParamSpec('final_radius_L', _DEFAULTS.final_radius_L,
-              'Circle of acceptance of the last waypoint [L]', 0.01, 100.0),
+              'Circle of acceptance of the last waypoint [L] (read-only)', 0.01, 100.0,
+              read_only=True),
     ParamSpec('control_period_s', CONTROL_PERIOD_ND * c.TIME_SCALE_S,
               'Integration step of the ILOS integral; equals the simulator step_period_s [s]',
               0.01, 600.0),
@@ -52,7 +58,7 @@ class ILOSNode(Node):
             self.guidance = self._make_guidance()
         except ValueError as exc:
             raise StartupError(f'invalid ILOS parameters: {exc}') from None
-        self.add_on_set_parameters_callback(lambda ps: validate_runtime_change(self, ps))
+        enable_runtime_changes(self, self._p, apply=self._retune, check=self._config_problem)
         self.pub = self.create_publisher(GuidanceStatus, m.TOPIC_GUIDANCE, QOS_HISTORY)
         self.create_subscription(WaypointPath, m.TOPIC_PATH, self._on_path, QOS_LATCHED)
         self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
@@ -60,27 +66,39 @@ class ILOSNode(Node):
         self._last_step = None
         self._warn = ThrottledWarnings(self.get_logger())
 
+    def _config_problem(self, values: dict) -> Optional[str]:
+        try:
+            self._config(values)
+        except ValueError as exc:
+            return f'invalid ILOS parameters: {exc}'
+        return None
+
+    def _retune(self, values: dict) -> None:
+        """`ros2 param set`: the running guidance takes the new gains at the next state (its
+        path, active waypoint and integral kept)."""
+        self.guidance.retune(self._config(values))
+        self.get_logger().info(f'ILOS retuned: {self.guidance.config.to_dict()}')
+
     def _make_guidance(self) -> ILOSGuidance:
-        p = self._p
-        cfg = PDILOSConfig(lookahead_L=p['lookahead_L'], kappa=p['integral_gain'],
+        return ILOSGuidance(self._config(self._p))
+
+    @staticmethod
+    def _config(p: dict) -> PDILOSConfig:
+        return PDILOSConfig(lookahead_L=p['lookahead_L'], kappa=p['integral_gain'],
                            switch_radius_L=p['switch_radius_L'],
                            final_radius_L=p['final_radius_L'],
                            rudder_limit_rad=math.radians(p['rudder_limit_deg']))
-        return ILOSGuidance(cfg)
 
     def _on_path(self, msg: WaypointPath) -> None:
-        try:
-            start, wp = m.waypoints_L_from_msg(msg)
+        def make(start, wp) -> ILOSGuidance:
             candidate = self._make_guidance()
             candidate.reset(wp, start)   # validates the path and the switching radii
-        except ValueError as exc:   # PathError is a ValueError
-            self._warn('path', f"refused path '{msg.name}': {exc}; keeping the previous path",
-                       0.0)
-            return
-        self.guidance = candidate
-        self._path = (start, wp)
-        self._last_step = None
-        self.get_logger().info(f"path '{msg.name}' with {len(wp)} waypoints")
+            return candidate
+        got = receive_path(msg, make, self._warn, self.get_logger())
+        if got is not None:
+            self._path = got[:2]
+            self.guidance = got[2]
+            self._last_step = None
 
     def _on_state(self, msg: ShipState) -> None:
         if self._path is None:

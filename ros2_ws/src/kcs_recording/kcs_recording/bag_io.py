@@ -28,6 +28,7 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 import numpy as np
 
 from kcs_sim import messages as m
+from kcs_sim.config_io import quote
 from kcs_sim.share import share_file
 
 #: The project's interface package: its messages are always registered.
@@ -228,9 +229,22 @@ def _metadata(path: Path) -> dict:
         info = meta['rosbag2_bagfile_information']
         _ = info['relative_file_paths'], info['topics_with_message_count']
     except Exception as exc:  # YAML errors, wrong structure
-        raise BagError(f'{meta_path}: not rosbag2 metadata ({type(exc).__name__}: {exc})') \
-            from None
+        raise BagError(f'{meta_path}: not rosbag2 metadata ({type(exc).__name__}: '
+                       f'{quote(str(exc), 200)})') from None
+    files = info['relative_file_paths']
+    if not isinstance(files, list) or not all(isinstance(f, str) and f for f in files):
+        raise BagError(f'{meta_path}: relative_file_paths must be a list of file names, got '
+                       f'{quote(files, 120)}')
     return info
+
+
+def type_mismatches(info: 'BagInfo') -> List[str]:
+    """'topic: recorded as X, the project publishes Y' for every project topic
+    (kcs_sim.messages.TOPIC_TYPES) recorded with another type than the project's."""
+    return [f'{topic}: recorded as {quote(msgtype, 80)}, the project publishes '
+            f'{m.TOPIC_TYPES[topic]}'
+            for topic, msgtype in sorted(info.topic_types.items())
+            if topic in m.TOPIC_TYPES and msgtype != m.TOPIC_TYPES[topic]]
 
 
 def open_bag(bag_path) -> BagInfo:

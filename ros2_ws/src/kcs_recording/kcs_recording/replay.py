@@ -60,6 +60,10 @@ class ReplayNode(Node):
             self.info = bag_io.open_bag(p['bag'])
         except bag_io.BagError as exc:
             raise StartupError(str(exc)) from None
+        wrong = bag_io.type_mismatches(self.info)
+        if wrong:
+            raise StartupError(f"{self.info.path}: not replayed, topics with another type than "
+                               f"the project's: {'; '.join(wrong)}")
         self._pubs: Dict[str, object] = {}
         self.counts: Dict[str, int] = {}
         has_clock = self.info.topic_types.get(m.TOPIC_CLOCK) == bag_io.CLOCK_TYPE

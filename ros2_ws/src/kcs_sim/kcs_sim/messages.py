@@ -32,6 +32,19 @@ TOPIC_CLOCK = '/clock'
 STATUS_TOPIC_OF = {'pd': TOPIC_GUIDANCE, 'ddpg': TOPIC_AGENT_STATUS}
 #: Every status topic of the graph (the recorder keeps their history for late joiners).
 STATUS_TOPICS = (TOPIC_GUIDANCE, TOPIC_AGENT_STATUS)
+
+#: The message type of each topic the project's nodes publish (rosbag2 ``pkg/msg/Name``).
+TOPIC_TYPES = {
+    TOPIC_STATE: 'kcs_interfaces/msg/ShipState',
+    TOPIC_ODOM: 'nav_msgs/msg/Odometry',
+    TOPIC_RUDDER: 'kcs_interfaces/msg/RudderCommand',
+    TOPIC_WIND: 'kcs_interfaces/msg/Wind',
+    TOPIC_PATH: 'kcs_interfaces/msg/WaypointPath',
+    TOPIC_PATH_ENU: 'nav_msgs/msg/Path',
+    TOPIC_GUIDANCE: 'kcs_interfaces/msg/GuidanceStatus',
+    TOPIC_AGENT_STATUS: 'kcs_interfaces/msg/GuidanceStatus',
+    TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
+}
 FRAME_NED = 'ned'
 FRAME_MAP = 'map'
 FRAME_BASE = 'base_link'

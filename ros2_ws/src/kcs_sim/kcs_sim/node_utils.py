@@ -25,6 +25,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.exceptions import InvalidTopicNameException
+from rclpy.validate_topic_name import validate_topic_name
+
+from kcs_sim.config_io import quote
 
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -77,20 +81,20 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
     """Why ``value`` is not valid for ``spec`` (None if it is)."""
     if isinstance(spec.default, bool):
         if not isinstance(value, bool):
-            return f'must be a bool, got {value!r}'
+            return f'must be a bool, got {quote(value)}'
     elif isinstance(spec.default, (int, float)):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'must be a number, got {value!r}'
+            return f'must be a number, got {quote(value)}'
         if not math.isfinite(value):
-            return f'must be finite, got {value!r}'
+            return f'must be finite, got {quote(value)}'
         if spec.min is not None and value < spec.min:
-            return f'must be >= {spec.min}, got {value!r}'
+            return f'must be >= {spec.min}, got {quote(value)}'
         if spec.max is not None and value > spec.max:
-            return f'must be <= {spec.max}, got {value!r}'
+            return f'must be <= {spec.max}, got {quote(value)}'
     elif isinstance(spec.default, str) and not isinstance(value, str):
-        return f'must be a string, got {value!r}'
+        return f'must be a string, got {quote(value)}'
     if spec.choices is not None and value not in spec.choices:
-        return f'must be one of {list(spec.choices)}, got {value!r}'
+        return f'must be one of {list(spec.choices)}, got {quote(value)}'
     if spec.check is not None:
         return spec.check(value)
     return None
@@ -113,37 +117,101 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> Dict[str, Any]:
     """Declare ``specs`` on ``node``, validate the start-up values, return {name: value}.
 
-    Ranges are checked here (not by rclpy's descriptor check) so that a bad value gives our
-    message naming the parameter. Raises StartupError.
+    Ranges are checked here first (rclpy's descriptor check would refuse an out-of-range
+    override with an exception that does not name our problem clearly); once a value is valid
+    the full descriptor (range, read-only) is set, so `ros2 param describe` shows the range.
+    An override that names no parameter of the node (a misspelt name) is warned about.
+    Raises StartupError.
     """
     values: Dict[str, Any] = {}
     specs = list(specs)
     node._kcs_param_specs = {s.name: s for s in specs}   # for runtime validation
     node.add_pre_set_parameters_callback(lambda params: _integers_as_doubles(node, params))
     for spec in specs:
-        desc = _descriptor(spec)
-        # The numeric range is validated by check_value; rclpy would refuse an out-of-range
-        # override with an exception that does not name our problem clearly.
-        desc.floating_point_range = []
-        desc.integer_range = []
-        # A double accepts an integer (`-p speed_up:=20`), as users type it: rclpy would refuse
-        # the override ("expecting type 'DOUBLE'"); check_value still refuses a non-number.
-        desc.dynamic_typing = isinstance(spec.default, float)
-        try:
-            param = node.declare_parameter(spec.name, spec.default, desc)
-        except Exception as exc:  # type mismatch of an override, for example
-            raise StartupError(f"invalid parameter '{spec.name}': {exc}") from None
-        value = param.value
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
-            if not spec.read_only:   # store it as the double it is (read-only: cannot re-set)
-                node.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE, value)])
-        problem = check_value(spec, value)
-        if problem:
-            raise StartupError(f"invalid parameter '{spec.name}': {problem}")
-        values[spec.name] = value
+        values[spec.name] = _declare_one(node, spec)
+    for name in unknown_overrides(node):
+        node.get_logger().warning(
+            f"unknown parameter override '{name}' ignored: this node has no such parameter "
+            f"(its parameters: {', '.join(sorted(s.name for s in specs))})")
     return values
+
+
+def _declare_one(node: Node, spec: ParamSpec) -> Any:
+    """Declare one parameter (no range, writable), validate it, then set its full descriptor."""
+    desc = _descriptor(spec)
+    plain = ParameterDescriptor(description=spec.description)
+    # A double accepts an integer (`-p speed_up:=20`), as users type it: rclpy would refuse
+    # the override ("expecting type 'DOUBLE'"); check_value still refuses a non-number.
+    plain.dynamic_typing = desc.dynamic_typing = isinstance(spec.default, float)
+    try:
+        param = node.declare_parameter(spec.name, spec.default, plain)
+    except Exception as exc:  # type mismatch of an override, for example
+        raise StartupError(f"invalid parameter '{spec.name}': {quote(str(exc))}") from None
+    value = param.value
+    if isinstance(spec.default, float) and isinstance(value, int) \
+            and not isinstance(value, bool):
+        value = float(value)   # stored as the double it is
+        node.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE, value)])
+    problem = check_value(spec, value)
+    if problem:
+        raise StartupError(f"invalid parameter '{spec.name}': {problem}")
+    desc.type = node.describe_parameter(spec.name).type
+    node.set_descriptor(spec.name, desc)   # range and read-only from now on
+    return value
+
+
+def unknown_overrides(node: Node) -> list:
+    """Names of parameter overrides (``-p name:=v``, YAML) that the node has not declared.
+
+    rclpy keeps the overrides in ``Node._parameter_overrides`` (no public accessor in Jazzy).
+    """
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    return sorted(n for n in overrides if n != 'use_sim_time' and not node.has_parameter(n))
+
+
+def topic_name_problem(name: str) -> Optional[str]:
+    """Why ``name`` is not a valid ROS topic name (None if it is), quoted bounded."""
+    try:
+        validate_topic_name(name)
+    except InvalidTopicNameException as exc:
+        return f'not a valid topic name {quote(name)}: {quote(str(exc).splitlines()[0], 160)}'
+    return None
+
+
+def enable_runtime_changes(node: Node, values: Dict[str, Any],
+                           apply: Optional[Callable[[Dict[str, Any]], None]] = None,
+                           check: Optional[Callable[[Dict[str, Any]], Optional[str]]] = None
+                           ) -> None:
+    """`ros2 param set` on the node's writable parameters: validated, then applied.
+
+    on-set: ``validate_runtime_change``, then ``check(candidate values)`` (None = fine, else
+    the reason it is refused); post-set: ``values`` updated in place, then ``apply(values)``.
+    """
+    def on_set(params) -> SetParametersResult:
+        result = validate_runtime_change(node, params)
+        if result.successful and check is not None:
+            problem = check({**values, **{p.name: _as_spec_type(node, p) for p in params}})
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+        return result
+
+    def post_set(params) -> None:
+        for p in params:
+            values[p.name] = _as_spec_type(node, p)
+        if apply is not None:
+            apply(values)
+
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(post_set)
+
+
+def _as_spec_type(node: Node, param) -> Any:
+    spec = getattr(node, '_kcs_param_specs', {}).get(param.name)
+    value = param.value
+    if spec is not None and isinstance(spec.default, float) and isinstance(value, int) \
+            and not isinstance(value, bool):
+        value = float(value)
+    return value
 
 
 def _integers_as_doubles(node: Node, params: list) -> list:

@@ -31,7 +31,7 @@ from kcs_sim import messages as m
 from kcs_sim.model import ModelDomainError, initial_state
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
-                                validate_runtime_change)
+                                topic_name_problem, validate_runtime_change)
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
@@ -72,9 +72,10 @@ PARAMS = [
               0, 1000),
     ParamSpec('finished_topic', '', 'A GuidanceStatus topic (e.g. /kcs/guidance); the '
               'simulator stops stepping once a status there says finished (empty = never)',
-              read_only=True),
+              read_only=True, check=lambda v: topic_name_problem(v) if v else None),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit)', 0, 10**9),
-    ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom'),
+    ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
+              '(`param set` false: stops from the next step; true: resumes)'),
 ]
 
 
@@ -98,8 +99,8 @@ class SimulatorNode(Node):
 
         self.pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, 10)
         self.pub_state = self.create_publisher(ShipState, m.TOPIC_STATE, QOS_HISTORY)
-        self.pub_odom = self.create_publisher(Odometry, m.TOPIC_ODOM, QOS_STREAM) \
-            if p['publish_odom'] else None
+        self.pub_odom = None
+        self._set_odom(p['publish_odom'])
         self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
         self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
@@ -133,6 +134,14 @@ class SimulatorNode(Node):
             x_L=(x if x is not None else p['initial_x_north_m']) / c.L_M,
             y_L=(y if y is not None else p['initial_y_east_m']) / c.L_M,
             psi_rad=psi if psi is not None else p['initial_heading_rad'])
+
+    def _set_odom(self, on: bool) -> None:
+        """Create (on) or destroy (off) the /kcs/odom publisher."""
+        if on and self.pub_odom is None:
+            self.pub_odom = self.create_publisher(Odometry, m.TOPIC_ODOM, QOS_STREAM)
+        elif not on and self.pub_odom is not None:
+            self.destroy_publisher(self.pub_odom)
+            self.pub_odom = None
 
     def _publish(self) -> None:
         core = self.core
@@ -281,6 +290,8 @@ class SimulatorNode(Node):
                 self.core.on_timeout = prm.value
             elif prm.name == 'wind_enabled':
                 self.core.wind_enabled = prm.value
+            elif prm.name == 'publish_odom' and prm.value != (self.pub_odom is not None):
+                self._set_odom(prm.value)
             elif prm.name == 'speed_up' and self._p['mode'] == 'realtime':
                 self._timer.timer_period_ns = int(self._p['step_period_s'] / prm.value * 1e9)
                 self._timer.reset()
