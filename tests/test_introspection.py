@@ -52,7 +52,9 @@ def test_node_topic_and_param_lists(simulator):
     res = _until(['node', 'list'], lambda r: '/simulator' in r.stdout.split())
     assert res.returncode == 0 and '/simulator' in res.stdout.split(), res.stderr
     assert not any(line.startswith('/_') for line in res.stdout.split())   # hidden nodes
-    res = _until(['topic', 'list', '-t'], lambda r: '/kcs/state' in r.stdout)
+    # the test's own subscriber shows /kcs/state too: wait for the simulator's /clock as well
+    res = _until(['topic', 'list', '-t'],
+                 lambda r: '/kcs/state' in r.stdout and '/clock' in r.stdout)
     lines = res.stdout.splitlines()
     assert '/kcs/state [kcs_interfaces/msg/ShipState]' in lines, res.stdout
     assert '/clock [rosgraph_msgs/msg/Clock]' in lines

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import sys
 import time
@@ -25,9 +26,11 @@ from typing import Dict, List, Optional
 
 import yaml
 
-from kcs_guidance.paths import ScenarioError, load_scenario
+from kcs_guidance.paths import ScenarioError, check_acceptance, load_scenario
 from kcs_sim import constants as c
 from kcs_sim import messages as m
+from kcs_sim.config_io import quote
+from kcs_sim.simulator_node import STEPS_LINE
 from kcs_sim.messages import STATUS_TOPIC_OF as STATUS_TOPICS
 from kcs_bringup.processes import NodeProcess, dds_environment
 
@@ -181,14 +184,18 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
     """Run one scenario through the graph, record it to ``out``; return the run summary.
 
     A graph whose processes did not find each other (nothing moved past step 0 before the
-    stall timeout; seen rarely here when many DDS participants come and go on one machine) is
-    stopped and started again, up to ``attempts`` times in all; the summary says how many.
+    stall timeout, and no node said why) is stopped and started again, up to ``attempts``
+    times in all; the summary says how many. A node that did say why (an error or a refused
+    path in its log) ends the run with that reason (RuntimeError), never a retry.
     Keyword arguments: see :func:`run_once`.
     """
     out = Path(out)
     for attempt in range(1, attempts + 1):
         summary = run_once(scenario_name, controller, out, log=log, **kwargs)
         stuck = summary['end_reason'] == 'stalled' and summary['steps'] == 0
+        if stuck and summary.get('node_problems'):
+            raise RuntimeError(f"{out.name}: the graph did not start; the nodes said:\n  "
+                               + '\n  '.join(summary['node_problems']))
         if not stuck or attempt == attempts:
             summary['attempts'] = attempt
             if 'swap' in summary:
@@ -198,9 +205,49 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
             with open(out / 'run.yaml', 'w') as f:
                 yaml.safe_dump(summary, f, sort_keys=False)
             return summary
-        log(f'  {out.name}: the graph did not start (DDS discovery?); trying again')
+        log(f'  {out.name}: the graph did not start (no node reported a problem; DDS '
+            'discovery?); trying again')
         shutil.rmtree(out)
     raise AssertionError('not reached')
+
+
+def check_scenario_for(scenario, controllers, agent_model: Optional[str] = None) -> None:
+    """Refuse (ScenarioError) a scenario that one of ``controllers`` would refuse, with its
+    reason: each node's circles of acceptance (the ILOS node's defaults, the policy's)."""
+    from kcs_guidance.controllers import PDILOSConfig
+
+    for name in controllers:
+        if name == 'pd':
+            cfg = PDILOSConfig()
+            check_acceptance(scenario, cfg.switch_radius_L, cfg.final_radius_L, 'the ILOS node')
+        elif name == 'ddpg':
+            from kcs_drl_agent.controller import DDPGController
+            from kcs_drl_agent.policy import PolicyLoadError
+
+            try:
+                agent = DDPGController.from_file(agent_model)
+            except (PolicyLoadError, OSError, ValueError) as exc:
+                raise ValueError(f'cannot load the agent policy: {exc}') from None
+            check_acceptance(scenario, agent.switch_radius_L, agent.final_radius_L,
+                             'the DDPG agent')
+
+
+def node_problems(procs: Dict[str, NodeProcess], limit: int = 5) -> List[str]:
+    """'node: line' for the errors and refusals in the nodes' logs (at most ``limit``)."""
+    found = []
+    for name, proc in procs.items():
+        for line in proc.output().splitlines():
+            if '[ERROR]' in line or 'refused' in line or 'Traceback' in line:
+                found.append(f'{name}: {quote(line.strip(), 300)[1:-1]}')
+    return found[:limit]
+
+
+def simulator_steps(proc: Optional[NodeProcess]) -> Optional[int]:
+    """The simulator's own step count from its last log line (None if it did not write it)."""
+    if proc is None:
+        return None
+    hits = re.findall(re.escape(STEPS_LINE) + r' (\d+)', proc.output())
+    return int(hits[-1]) if hits else None
 
 
 def recorded_swap(bag: Path, requested: dict, log=print) -> dict:
@@ -228,10 +275,18 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
              swap_at_s: Optional[float] = None, swap_to: Optional[str] = None,
              agent_model: Optional[str] = None, log=print,
              stall_timeout_s: float = 15.0) -> dict:
-    """One attempt of :func:`run_scenario` (no retry); the caller writes ``run.yaml``."""
+    """One attempt of :func:`run_scenario` (no retry); the caller writes ``run.yaml``.
+
+    Steps: check the scenario against the controllers, start the graph, watch it until the
+    path is finished, the time limit, or a stall, have the recording confirmed, stop the nodes
+    (the simulator first, the recorder last), and summarise (``steps``: the simulator's).
+    """
     scenario = load_scenario(scenario_name)
     if controller not in CONTROLLERS:
         raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
+    swap = swap_to is not None and swap_at_s is not None
+    check_scenario_for(scenario, {controller, swap_to} - {None} if swap else {controller},
+                       agent_model)
     out = Path(out)
     if out.exists():
         raise FileExistsError(f'{out} exists: choose another --out or remove it')
@@ -239,73 +294,98 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     if time_limit_s is None:
         # Generous: the path length at design speed, three times over, plus 10 minutes.
         time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
-    swap = swap_to is not None and swap_at_s is not None
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
                         extra_controllers=swap, agent_model=agent_model)
     log_dir = Path(os.environ.get('KCS_LOG_DIR', out.parent / 'logs')) / out.name
     monitor = Monitor(controller)
     procs: Dict[str, NodeProcess] = {}
     wall0 = time.monotonic()
-    reason = 'time_limit'
-    swap_record = None
     try:
         for package, exe, params in nodes:
             procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir)
-        last_count, last_change = 0, time.monotonic()
-        while True:
-            monitor.spin_for(0.05)
-            for name, proc in procs.items():
-                if not proc.alive():
-                    raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
-                                       + proc.output()[-2000:])
-            t = monitor.sim_time_s()
-            if swap and swap_record is None and t >= swap_at_s:
-                if not monitor.set_controller(swap_to):
-                    raise RuntimeError(f'could not swap the controller to {swap_to!r}')
-                swap_record = {'at_time_s': t, 'from': controller, 'to': swap_to}
-                log(f'  swap {controller} -> {swap_to} requested at t = {t:.1f} s')
-            if monitor.finished:
-                reason = 'finished'
-                break
-            if t >= time_limit_s:
-                break
-            if monitor.count != last_count:
-                last_count, last_change = monitor.count, time.monotonic()
-            elif time.monotonic() - last_change > stall_timeout_s:
-                reason = 'stalled'
-                break
+        reason, swap_record = _watch(monitor, procs, time_limit_s, stall_timeout_s,
+                                     (swap_at_s, controller, swap_to) if swap else None, log)
         wall = time.monotonic() - wall0
-        sim_time = monitor.sim_time_s()
-        last_step = monitor.last_status.step if monitor.last_status is not None else 0
-        # Before anything stops: the recording must hold the run up to its last step.
-        if monitor.last_status is not None and 'recorder' in procs:
-            stamp = monitor.last_status.header.stamp
-            stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-            for topic in (m.TOPIC_STATE, STATUS_TOPICS[monitor.controller]):
-                if not monitor.recorder_has(topic, stamp_ns):
-                    log(f'  warning: the recorder did not confirm {topic} up to the end')
+        _confirm_recording(monitor, procs, log)
     finally:
-        # Simulator first (no more states), then the controllers, the recorder last.
-        order = ['simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'path']
-        for name in order:
-            if name in procs:
-                procs[name].stop()
-        if 'recorder' in procs:
-            procs['recorder'].stop()
+        _stop_graph(procs)
         monitor.close()
+    summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
+    if swap_record is not None:
+        summary['swap'] = swap_record
+        summary['controller'] = f'{controller}->{swap_to}'
+    return summary
+
+
+def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
+           stall_timeout_s: float, swap: Optional[tuple], log) -> tuple:
+    """Spin the monitor until finished / time limit / stall: (end reason, swap record)."""
+    last_count, last_change = 0, time.monotonic()
+    swap_record = None
+    while True:
+        monitor.spin_for(0.05)
+        for name, proc in procs.items():
+            if not proc.alive():
+                raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
+                                   + proc.output()[-2000:])
+        t = monitor.sim_time_s()
+        if swap is not None and swap_record is None and t >= swap[0]:  # (at_s, from, to)
+            at_s, from_name, to_name = swap
+            if not monitor.set_controller(to_name):
+                raise RuntimeError(f'could not swap the controller to {to_name!r}')
+            swap_record = {'at_time_s': t, 'from': from_name, 'to': to_name}
+            log(f'  swap {from_name} -> {to_name} requested at t = {t:.1f} s')
+        if monitor.finished:
+            return 'finished', swap_record
+        if t >= time_limit_s:
+            return 'time_limit', swap_record
+        if monitor.count != last_count:
+            last_count, last_change = monitor.count, time.monotonic()
+        elif time.monotonic() - last_change > stall_timeout_s:
+            return 'stalled', swap_record
+
+
+def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log) -> None:
+    """Before anything stops: the recording must hold the run up to its last step."""
+    if monitor.last_status is None or 'recorder' not in procs:
+        return
+    stamp = monitor.last_status.header.stamp
+    stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    for topic in (m.TOPIC_STATE, STATUS_TOPICS[monitor.controller]):
+        if not monitor.recorder_has(topic, stamp_ns):
+            log(f'  warning: the recorder did not confirm {topic} up to the end')
+
+
+def _stop_graph(procs: Dict[str, NodeProcess]) -> None:
+    """Simulator first (no more states), then the controllers, the recorder last."""
+    for name in ('simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'path'):
+        if name in procs:
+            procs[name].stop()
+    if 'recorder' in procs:
+        procs['recorder'].stop()
+
+
+def _summary(scenario, controller: str, mode: str, reason: str, monitor: Monitor,
+             procs: Dict[str, NodeProcess], wall: float, log) -> dict:
+    """The run summary; ``steps`` is the simulator's own step count (its last log line)."""
+    steps = simulator_steps(procs.get('simulator'))
+    if steps is None:
+        steps = monitor.last_status.step if monitor.last_status is not None else 0
+        log('  warning: the simulator did not report its step count; the last status step '
+            'is used')
+    sim_time = monitor.sim_time_s()
     labels = scenario_labels(scenario)
     summary = {
         'scenario': scenario.name, 'path': labels['path'], 'wind': labels['wind'],
         'controller': controller, 'mode': mode, 'completed': reason == 'finished',
-        'end_reason': reason, 'steps': int(last_step),
+        'end_reason': reason, 'steps': int(steps),
         'sim_time_s': sim_time, 'wall_time_s': wall,
         'real_time_factor': sim_time / wall if wall > 0 else None,
         'wind_speed_mps': float(scenario.wind_speed_mps),
         'wind_from_deg': float(scenario.wind_from_deg),
     }
-    if swap_record is not None:
-        summary['swap'] = swap_record
-        summary['controller'] = f'{controller}->{swap_to}'
+    if reason == 'stalled' and steps == 0:
+        summary['node_problems'] = node_problems(procs)
     return summary
 
 

@@ -433,3 +433,19 @@ def load_scenario(name_or_path: PathLike) -> Scenario:
     except ConfigError as exc:
         raise ScenarioError(exc.source, exc.field, exc.problem) from None
     return scenario_from_dict(data, source=src, default_name=path.stem)
+
+
+def check_acceptance(scenario: "Scenario", switch_radius_L: float, final_radius_L: float,
+                     controller: str = "a controller") -> None:
+    """Refuse (ScenarioError naming the file) a scenario that a controller with these circles
+    of acceptance [L] would refuse, with the reason it gives (``WaypointManager.reset``: a
+    segment not longer than its waypoint's circle of acceptance)."""
+    from kcs_guidance.waypoints import WaypointManager   # waypoints imports this module
+
+    try:
+        WaypointManager(switch_radius_L, final_radius_L).reset(
+            scenario.waypoints_L, (scenario.start_x_L, scenario.start_y_L))
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "path",
+                            f"{exc} ({controller} would refuse this path)") from None
+

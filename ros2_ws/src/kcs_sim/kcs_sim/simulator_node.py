@@ -79,6 +79,10 @@ PARAMS = [
 ]
 
 
+#: Opening of the simulator's last log line: `simulator stopped at step K`.
+STEPS_LINE = 'simulator stopped at step'
+
+
 class SimulatorNode(Node):
     """Thin ROS shell around SimulatorCore."""
 
@@ -264,6 +268,11 @@ class SimulatorNode(Node):
         response.success, response.message = True, 'reset to step 0'
         self.get_logger().info(f'reset: {response.message}')
         return response
+
+    def close(self) -> None:
+        """At shutdown (run_node): one line with the step count, which run_scenario reads."""
+        self.get_logger().info(f'{STEPS_LINE} {self.core.step_index} '
+                               f'(states 0..{self.core.step_index} published)')
 
     def _check_parameters(self, params):
         """on-set: the common validation, then a swap only to a controller that is heard."""
