@@ -75,7 +75,9 @@ def test_agent_gives_no_command_for_a_non_finite_state(node_process, ros_node):
 
     commands = roskit.Collector(ros_node, RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
     agent = node_process('kcs_drl_agent', 'agent')
-    path = node_process('kcs_guidance', 'path', params={'scenario': 'quadrant_1'})
+    # No simulator here: the path is published at once, without setting a start.
+    path = node_process('kcs_guidance', 'path', params={'scenario': 'quadrant_1',
+                                                        'set_start': False})
     pub = ros_node.create_publisher(ShipState, m.TOPIC_STATE, QOS_STREAM)
     good = m.ship_state_msg(initial_state(), step=0, time_s=0.0, rudder_command_rad=0.0,
                             controller='none')

@@ -45,6 +45,7 @@ def _start(node_process, tmp_path, max_steps: int):
     url = _bridge_url(bridge)
     sim = {'initial_x_north_m': sc.start_x_L * c.L_M, 'initial_y_east_m': sc.start_y_L * c.L_M,
            'initial_heading_rad': sc.start_psi_rad, 'max_steps': max_steps,
+           'at_path_end': 'continue',   # the short path ends before max_steps
            # ilos, pd, the bridge and the test's own state subscriber
            'wait_for_subscribers': 4}
     graph = [node_process('kcs_guidance', 'path', params={'scenario': str(scenario_file)}),

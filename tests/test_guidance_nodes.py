@@ -115,3 +115,15 @@ def test_path_node_refuses_an_invalid_scenario_file(node_process, tmp_path):
     assert proc.wait_exit(30) == 2
     out = proc.output()
     assert 'bad.yaml' in out and "invalid parameter 'scenario'" in out
+
+
+def test_path_node_names_the_known_scenarios_once_for_a_bad_name(node_process):
+    from kcs_guidance.paths import list_scenarios
+
+    proc = node_process('kcs_guidance', 'path', params={'scenario': 'no_such_case'})
+    assert proc.wait_exit(30) == 2
+    out = proc.output()
+    assert "invalid parameter 'scenario'" in out and 'no_such_case' in out, out
+    assert out.count('known:') == 1, out
+    for name in list_scenarios():
+        assert out.count(f' {name},') + out.count(f' {name})') == 1, (name, out)

@@ -55,8 +55,10 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         'require_wind': not scenario.is_calm,
     }
     nodes = [('kcs_recording', 'recorder', {'output': str(out)}),
+             # The start is the simulator's parameters above: the path node leaves it alone.
              ('kcs_guidance', 'path', {'scenario': scenario.source
-                                       if os.path.isfile(scenario.source) else scenario.name})]
+                                       if os.path.isfile(scenario.source) else scenario.name,
+                                       'set_start': False})]
     if not scenario.is_calm:
         nodes.append(('kcs_sim', 'wind', {'speed_mps': float(scenario.wind_speed_mps),
                                           'from_direction_deg': float(scenario.wind_from_deg)}))
@@ -69,6 +71,8 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     # ship state (the recorder, the controllers) is matched.
     if not extra_controllers:
         sim['finished_topic'] = STATUS_TOPICS[controller]
+    else:
+        sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
                                       if exe in ('recorder', 'ilos', 'pd_controller', 'agent'))
     nodes.append(('kcs_sim', 'simulator', sim))

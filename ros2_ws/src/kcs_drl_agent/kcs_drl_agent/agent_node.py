@@ -68,9 +68,11 @@ class AgentNode(Node):
         self._path = None
         self._needs_reset = False
         self._last_step = None
+        self._finished_logged = False
         self._warn = ThrottledWarnings(self.get_logger())
         self.get_logger().info(f'DDPG policy from {self.controller.source} (switch radius '
-                               f'{self.controller.switch_radius_L} L)')
+                               f"{self.controller.switch_radius_L} L), source '{p['source']}'; "
+                               f'waiting for {m.TOPIC_PATH}')
 
     def _on_path(self, msg: WaypointPath) -> None:
         try:
@@ -100,6 +102,8 @@ class AgentNode(Node):
             start_state[X], start_state[Y] = self._path[0]
             self.controller.reset(self._path[1], start_state)
             self._needs_reset = False
+            self._finished_logged = False
+            self.get_logger().info(f'first command at step {msg.step}: following the path')
         delta_c = self.controller.act(state, self._p['decision_period_s'] / c.TIME_SCALE_S)
         self._last_step = msg.step
         if delta_c is None:
@@ -107,7 +111,13 @@ class AgentNode(Node):
             return
         self.pub.publish(RudderCommand(header=msg.header, rudder_angle_rad=float(delta_c),
                                        source=self._p['source'], step=msg.step))
-        self.pub_status.publish(self._status(msg))
+        status = self._status(msg)
+        self.pub_status.publish(status)
+        if status.finished and not self._finished_logged:
+            self._finished_logged = True
+            self.get_logger().info(f'path finished at step {msg.step} '
+                                   f't = {m.stamp_to_seconds(msg.header.stamp):.1f} s (status '
+                                   f'on {m.TOPIC_AGENT_STATUS})')
 
     def _status(self, msg: ShipState) -> GuidanceStatus:
         status = GuidanceStatus(header=msg.header, step=msg.step)

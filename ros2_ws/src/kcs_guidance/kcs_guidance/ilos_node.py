@@ -58,7 +58,11 @@ class ILOSNode(Node):
         self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
         self._path = None          # (start_L, waypoints_L)
         self._last_step = None
+        self._finished_logged = False
         self._warn = ThrottledWarnings(self.get_logger())
+        self.get_logger().info(
+            f"ilos up: lookahead {p['lookahead_L']} L, integral gain {p['integral_gain']}, "
+            f"switch radius {p['switch_radius_L']} L; waiting for {m.TOPIC_PATH}")
 
     def _make_guidance(self) -> ILOSGuidance:
         p = self._p
@@ -80,7 +84,9 @@ class ILOSNode(Node):
         self.guidance = candidate
         self._path = (start, wp)
         self._last_step = None
-        self.get_logger().info(f"path '{msg.name}' with {len(wp)} waypoints")
+        self._finished_logged = False
+        self.get_logger().info(f"path '{msg.name}' with {len(wp)} waypoints: guiding from the "
+                               'next state')
 
     def _on_state(self, msg: ShipState) -> None:
         if self._path is None:
@@ -94,6 +100,9 @@ class ILOSNode(Node):
             return
         if self._last_step is not None and msg.step < self._last_step:
             self.guidance.reset(self._path[1], self._path[0])   # the simulator was reset
+            self._finished_logged = False
+            self.get_logger().info(f'the simulator restarted (step {self._last_step} -> '
+                                   f'{msg.step}): guidance starts the path over')
         first = self._last_step is None or msg.step < self._last_step
         saturated = (not first) and abs(msg.rudder_command_rad) >= \
             math.radians(self._p['rudder_limit_deg']) - 1e-12
@@ -113,6 +122,11 @@ class ILOSNode(Node):
         status.ilos_integral_m = float(out.y_int_L * c.L_M)
         status.finished = bool(self.guidance.finished)
         self.pub.publish(status)
+        if status.finished and not self._finished_logged:
+            self._finished_logged = True
+            self.get_logger().info(f'path finished at step {msg.step} '
+                                   f't = {m.stamp_to_seconds(msg.header.stamp):.1f} s: last '
+                                   f'waypoint reached (status on {m.TOPIC_GUIDANCE})')
 
 
 def main(args=None) -> int:

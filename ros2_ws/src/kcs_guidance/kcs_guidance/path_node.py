@@ -1,19 +1,31 @@
-"""`ros2 run kcs_guidance path`: publishes a scenario's path, latched.
+"""`ros2 run kcs_guidance path`: publishes a scenario's path, latched, and sets the ship's start.
 
 /kcs/path (kcs_interfaces/WaypointPath, NED, metres; TRANSIENT_LOCAL so late joiners get it)
 and /kcs/path_enu (nav_msgs/Path in ENU, frame `map`, for Foxglove and RViz). The scenario is a
 name from the installed scenarios folder (`ellipse_calm`, `eight_wind`, `quadrant_1`, ...) or a
 path to a YAML file; an invalid file ends the node with the loader's message (file, field,
 problem) and exit code 2.
+
+With `set_start` (default true) the node first puts the ship at the scenario's start (position
+and heading, NED, and surge speed) through the simulator's reset service (`reset_service`,
+kcs_interfaces/Reset), waiting for the simulator if it is not up yet, and publishes the path
+once the reset is confirmed: an interactive run then reproduces the scenario's case from its
+step 0. The scenario runner sets the start through the simulator's parameters and turns this
+off (`set_start:=false`: the path is published at once and the simulator is not touched).
 """
 from __future__ import annotations
 
+import math
+import time
+
 from geometry_msgs.msg import PoseStamped
 from kcs_interfaces.msg import WaypointPath
+from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Path
 from rclpy.node import Node
 
-from kcs_guidance.paths import ScenarioError, list_scenarios, load_scenario
+from kcs_guidance.paths import Scenario, ScenarioError, load_scenario
+from kcs_sim import constants as c
 from kcs_sim import messages as m
 from kcs_sim.node_utils import QOS_LATCHED, ParamSpec, StartupError, declare_parameters, run_node
 
@@ -22,7 +34,15 @@ PARAMS = [
     ParamSpec('scenario', 'ellipse_calm',
               'Scenario name (kcs_guidance/scenarios/<name>.yaml) or path to a YAML file',
               read_only=True),
+    ParamSpec('set_start', True, "Reset the simulator to the scenario's start (position, "
+              'heading, speed) before publishing the path; false = publish at once, leave the '
+              'simulator alone (the scenario runner sets the start itself)', read_only=True),
+    ParamSpec('reset_service', '/simulator/reset', 'The simulator reset service '
+              '(kcs_interfaces/Reset) used by set_start', read_only=True,
+              check=lambda v: None if v.strip() else 'must not be empty'),
 ]
+
+WAIT_LOG_PERIOD_S = 5.0   # wall seconds between "waiting for the simulator" lines
 
 
 def enu_path_msg(msg: WaypointPath) -> Path:
@@ -41,8 +61,23 @@ def enu_path_msg(msg: WaypointPath) -> Path:
     return out
 
 
+def start_request(scenario: Scenario) -> Reset.Request:
+    """The Reset request that puts the ship at ``scenario``'s start (NED, full-scale SI)."""
+    return Reset.Request(x_north_m=float(scenario.start_x_L * c.L_M),
+                         y_east_m=float(scenario.start_y_L * c.L_M),
+                         heading_rad=float(scenario.start_psi_rad),
+                         surge_mps=float(scenario.start_u_nd * c.U_DES_MPS))
+
+
+def start_text(scenario: Scenario) -> str:
+    """The start pose in words: '(14.0 L, 0.0 L) heading 90.0 deg, 12.35 m/s'."""
+    return (f'({scenario.start_x_L:.1f} L, {scenario.start_y_L:.1f} L) heading '
+            f'{math.degrees(scenario.start_psi_rad):.1f} deg, '
+            f'{scenario.start_u_nd * c.U_DES_MPS:.2f} m/s')
+
+
 class PathNode(Node):
-    """Loads the scenario once and publishes its path latched."""
+    """Loads the scenario once, sets the ship's start (optional) and publishes the path."""
 
     def __init__(self) -> None:
         super().__init__('path')
@@ -50,16 +85,61 @@ class PathNode(Node):
         try:
             scenario = load_scenario(p['scenario'])
         except (ScenarioError, FileNotFoundError, ValueError) as exc:
-            known = ', '.join(list_scenarios())
-            raise StartupError(f"invalid parameter 'scenario': {exc} (known: {known})") from None
+            # The loader's message names the known scenarios already where that helps.
+            raise StartupError(f"invalid parameter 'scenario': {exc}") from None
         self.scenario = scenario
-        msg = m.waypoint_path_msg(scenario.name, scenario.start_xy_L, scenario.waypoints_L)
+        self.msg = m.waypoint_path_msg(scenario.name, scenario.start_xy_L, scenario.waypoints_L)
         self.pub = self.create_publisher(WaypointPath, m.TOPIC_PATH, QOS_LATCHED)
         self.pub_enu = self.create_publisher(Path, m.TOPIC_PATH_ENU, QOS_LATCHED)
-        self.pub.publish(msg)
-        self.pub_enu.publish(enu_path_msg(msg))
-        self.get_logger().info(f"path '{scenario.name}': {len(msg.x_north_m)} waypoints "
-                               f'from {scenario.source}')
+        self.published = False
+        log = self.get_logger()
+        log.info(f"scenario '{scenario.name}' from {scenario.source}: "
+                 f'{len(self.msg.x_north_m)} waypoints, start {start_text(scenario)}')
+        if not scenario.is_calm:
+            log.info(f'the scenario has wind: {scenario.wind_speed_mps:g} m/s from '
+                     f'{scenario.wind_from_deg:g} deg; start it with `ros2 run kcs_sim wind '
+                     f'--ros-args -p speed_mps:={scenario.wind_speed_mps:g} '
+                     f'-p from_direction_deg:={scenario.wind_from_deg:g}`')
+        if not p['set_start']:
+            self._publish_path('set_start is off: the simulator keeps its own start')
+            return
+        self.client = self.create_client(Reset, p['reset_service'])
+        self._future = None
+        self._last_wait_log = -math.inf
+        self._timer = self.create_timer(0.2, self._try_reset)
+        log.info(f"waiting for {p['reset_service']} to set the ship's start")
+
+    def _publish_path(self, why: str) -> None:
+        self.pub.publish(self.msg)
+        self.pub_enu.publish(enu_path_msg(self.msg))
+        self.published = True
+        self.get_logger().info(f"path '{self.scenario.name}' published ({why})")
+
+    def _try_reset(self) -> None:
+        """Timer: call the reset once the service is there, publish when it answered."""
+        service = self.client.srv_name
+        if self._future is None:
+            if not self.client.service_is_ready():
+                now = time.monotonic()
+                if now - self._last_wait_log >= WAIT_LOG_PERIOD_S:
+                    self._last_wait_log = now
+                    self.get_logger().info(f'no {service} yet: start the simulator '
+                                           '(or set_start:=false)')
+                return
+            self._future = self.client.call_async(start_request(self.scenario))
+            return
+        if not self._future.done():
+            return
+        self._timer.cancel()
+        result = self._future.result()
+        if result is not None and result.success:
+            self._publish_path(f"ship set to the scenario's start {start_text(self.scenario)} "
+                               f'through {service}')
+        else:
+            why = 'no answer' if result is None else result.message
+            self.get_logger().error(f'{service} refused the start ({why}); the path is '
+                                    'published, the ship starts where the simulator put it')
+            self._publish_path('start not set')
 
 
 def main(args=None) -> int:

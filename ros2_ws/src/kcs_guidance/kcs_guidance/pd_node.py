@@ -48,7 +48,13 @@ class PDNode(Node):
         self._states = {}       # step -> ShipState, waiting for its guidance
         self._guidance = {}     # step -> GuidanceStatus, waiting for its state
         self._answered = None
+        self._finished_logged = False
         self._warn = ThrottledWarnings(self.get_logger())
+        p = self._p
+        self.get_logger().info(
+            f"pd_controller up: kp {p['kp']}, kd {p['kd']}, rudder limit "
+            f"{p['rudder_limit_deg']} deg, source '{p['source']}'; answering each state of "
+            f'{m.TOPIC_STATE} once {m.TOPIC_GUIDANCE} has it')
 
     def _make_pd(self) -> PDHeadingController:
         p = self._p
@@ -57,7 +63,18 @@ class PDNode(Node):
     def _apply(self, params) -> None:
         for prm in params:
             self._p[prm.name] = prm.value
+            self.get_logger().info(f'parameter {prm.name} = {prm.value}')
         self.pd = self._make_pd()
+
+    def _log_events(self, step: int, guidance: GuidanceStatus) -> None:
+        """The first command of a run (after a start or a reset) and the path's end."""
+        log = self.get_logger()
+        if self._answered is None or step < self._answered:
+            log.info(f'first command at step {step}: steering with the ILOS desired heading')
+            self._finished_logged = False
+        if guidance.finished and not self._finished_logged:
+            self._finished_logged = True
+            log.info(f'path finished at step {step} (ILOS status); still answering each state')
 
     def _on_state(self, msg: ShipState) -> None:
         self._states[msg.step] = msg
@@ -83,6 +100,7 @@ class PDNode(Node):
             return
         delta_c = self.pd.command(guidance.desired_heading_rad, state.heading_rad,
                                   state.yaw_rate_radps * c.TIME_SCALE_S)
+        self._log_events(step, guidance)
         self._answered = step
         self.pub.publish(RudderCommand(header=state.header, rudder_angle_rad=float(delta_c),
                                        source=self._p['source'], step=step))

@@ -420,13 +420,21 @@ def _status_series(rows: list, bag_ns: list) -> StatusSeries:
         **cols)
 
 
+def _same_state(a, b) -> bool:
+    """Two ShipState messages of the same step, stamp and pose: a re-offer, not a reset."""
+    return (a.step == b.step and a.header.stamp.sec == b.header.stamp.sec
+            and a.header.stamp.nanosec == b.header.stamp.nanosec
+            and (a.x_north_m, a.y_east_m, a.heading_rad, a.surge_mps)
+            == (b.x_north_m, b.y_east_m, b.heading_rad, b.surge_mps))
+
+
 def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     """Read a recording of the graph into arrays.
 
     Decodes with the message definitions stored in the bag (no installed interfaces needed):
     the ShipState stream of ``state_topic`` (consecutive repeats of one state, which the
     lockstep simulator re-offers until a controller answers, kept once; ``resets`` lists the
-    rows where the simulation time went back), the last WaypointPath of /kcs/path (None if
+    rows where the simulation restarted: time went back, or the step did not advance), the last WaypointPath of /kcs/path (None if
     absent), every GuidanceStatus topic. Raises BagError naming the file for a missing,
     unfinished, truncated or foreign recording, or one without ShipState messages.
     """
@@ -449,9 +457,7 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == state_topic:
                     prev = states[-1] if states else None
-                    if prev is not None and prev.step == msg.step \
-                            and prev.header.stamp.sec == msg.header.stamp.sec \
-                            and prev.header.stamp.nanosec == msg.header.stamp.nanosec:
+                    if prev is not None and _same_state(prev, msg):
                         repeated += 1
                         continue
                     states.append(msg)
@@ -469,7 +475,10 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     if not states:
         raise BagError(f'{info.path}: no messages on {state_topic}')
     state = _state_series(states, state_ns)
-    resets = [int(i) + 1 for i in np.flatnonzero(np.diff(state.time_s) < 0.0)]
+    # A restart: the clock went back, or the step did not advance (a reset at step 0 keeps
+    # time 0 but moves the ship; identical repeats were dropped above).
+    resets = [int(i) + 1 for i in np.flatnonzero((np.diff(state.time_s) < 0.0)
+                                                 | (np.diff(state.step) <= 0))]
     path = None
     if path_msg is not None:
         try:

@@ -34,6 +34,7 @@ from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec,
                                 validate_runtime_change)
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
+AT_PATH_END = ('hold', 'stop', 'continue')
 STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
 INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
 
@@ -70,9 +71,12 @@ PARAMS = [
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
               0, 1000),
-    ParamSpec('finished_topic', '', 'A GuidanceStatus topic (e.g. /kcs/guidance); the '
-              'simulator stops stepping once a status there says finished (empty = never)',
-              read_only=True),
+    ParamSpec('finished_topic', '', 'The GuidanceStatus topic that says when the path is '
+              "finished; empty = the active controller's (pd: /kcs/guidance, ddpg: "
+              '/kcs/agent/status)', read_only=True),
+    ParamSpec('at_path_end', 'hold', 'When the path is finished: hold (no further steps, the '
+              'node stays up; ~/reset starts again), stop (no further steps, the node ends), '
+              'continue (sail on)', choices=AT_PATH_END),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom'),
 ]
@@ -103,9 +107,10 @@ class SimulatorNode(Node):
         self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
         self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
-        if p['finished_topic']:
-            self.create_subscription(GuidanceStatus, p['finished_topic'], self._on_status,
-                                     QOS_STREAM)
+        for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
+            self.create_subscription(GuidanceStatus, topic,
+                                     lambda msg, t=topic: self._on_status(msg, t), QOS_STREAM)
+        self._path_end_logged = False
 
         self._halted = False
         self._wind_seen = False
@@ -206,9 +211,10 @@ class SimulatorNode(Node):
         waiting_for = self._p['wait_for_subscribers']
         ready = (self.pub_state.get_subscription_count() >= waiting_for
                  and (self._wind_seen or not self._p['require_wind']))
-        if ready and waiting_for and self._p['mode'] == 'realtime':
+        if ready and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
-            # active controller is there (it answered state 0), or the start is all misses.
+            # active controller is there (it answered state 0 of this start or reset), or the
+            # start is all misses.
             ready = self.core.ever_answered
         if ready and self._gated:
             # Listeners that matched last have not seen state 0 yet: offer it once more.
@@ -226,13 +232,26 @@ class SimulatorNode(Node):
         stale = last is None or time.monotonic() - last > self._p['command_timeout_s']
         self._advance(timed_out=stale, use_latest=True)
 
-    def _on_status(self, msg: GuidanceStatus) -> None:
-        # A run driven by a scenario ends where its controller says the path is finished;
-        # stopping here, not in a slower observer, keeps the run free of extra steps.
-        if msg.finished and not self._halted and msg.step <= self.core.step_index:
+    def _on_status(self, msg: GuidanceStatus, topic: str) -> None:
+        # A run ends where its controller says the path is finished; stopping here, not in a
+        # slower observer, keeps the run free of extra steps.
+        if not self._p['finished_topic'] and topic != m.STATUS_TOPIC_OF.get(self.core.controller):
+            return   # the status of a controller that is not steering
+        if not msg.finished or self._path_end_logged or msg.step > self.core.step_index:
+            return
+        self._path_end_logged = True
+        end = self._p['at_path_end']
+        what = {'hold': 'no further steps (at_path_end=hold)', 'continue': 'sailing on '
+                '(at_path_end=continue)', 'stop': 'no further steps; the simulator ends '
+                '(at_path_end=stop)'}[end]
+        self.get_logger().info(f'path finished at step {msg.step} '
+                               f't = {m.stamp_to_seconds(msg.header.stamp):.1f} s ({topic}): '
+                               f'{what}')
+        if end != 'continue':
             self._halted = True
-            self.get_logger().info(f"path finished at step {msg.step} "
-                                   f"({self._p['finished_topic']}): no further steps")
+        if end == 'stop':
+            # A moment for the last states to reach their reliable subscribers, then end.
+            self.create_timer(1.0, lambda: self.context.try_shutdown())
 
     def _on_wind(self, msg: Wind) -> None:
         if self.core.set_wind(msg.speed_mps, msg.from_direction_rad):
@@ -250,9 +269,12 @@ class SimulatorNode(Node):
         self.core.reset(self._initial_state(request.x_north_m, request.y_east_m,
                                             request.heading_rad, u))
         self._halted = False
+        self._path_end_logged = False
         self._last_command_wall = None
         self._publish()
-        response.success, response.message = True, 'reset to step 0'
+        response.success, response.message = True, (
+            f'reset to step 0 at ({request.x_north_m:.1f} m N, {request.y_east_m:.1f} m E), '
+            f'heading {math.degrees(request.heading_rad):.1f} deg')
         self.get_logger().info(f'reset: {response.message}')
         return response
 
