@@ -15,8 +15,10 @@ recording (/kcs/path: the polyline start -> waypoints). Writes into ``--out``:
 - ``summary.json``: ``{"cases": [{path, wind, controller, bag, rms_cte_L, max_cte_L,
   mean_abs_rudder_deg, rudder_rate_rms_deg_s, time_s, completed, ...}], "comparisons": [...]}``;
 - per case ``<path>_<wind>_trajectory.png`` (the paper's Fig. 3-7 style: chart view, east to
-  the right and north up, equal aspect, waypoints with their 0.5 L success circles, start) and
-  ``<path>_<wind>_timeseries.png`` (cross-track error and rudder angle against time).
+  the right and north up, equal aspect, waypoints with their 0.5 L success circles, start,
+  direction-of-travel arrow heads, a zoomed inset where the tracks lie farthest from the path,
+  wind and current arrows where the recording has them) and ``<path>_<wind>_timeseries.png``
+  (signed cross-track error, heading error to the path and rudder angle against time).
 
 A controller swap (the ShipState.controller field changing along the run, else the sidecar's
 ``swap: {at_time_s, from, to}``) is marked on the figures and listed in the report. The table
@@ -36,7 +38,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-from kcs_guidance.metrics import REACH_TOLERANCE_L, compute_metrics, path_cross_track_error_L
+from kcs_guidance.metrics import (REACH_TOLERANCE_L, compute_metrics,
+                                  path_cross_track_error_L, path_heading_error_rad)
 from kcs_guidance.paths import polyline_L
 from kcs_recording import bag_io
 
@@ -85,6 +88,12 @@ class Run:
     completed: bool
     swaps: List[Dict[str, Any]] = field(default_factory=list)
     notes: List[str] = field(default_factory=list)
+    #: signed cross-track error to the planned path [L] (+ = ship to starboard of it)
+    cte_signed_L: Optional[np.ndarray] = None
+    #: heading relative to the planned path's nearest segment [deg] (+ = to starboard)
+    heading_error_deg: Optional[np.ndarray] = None
+    #: recorded disturbances: {'wind': (speed m/s, FROM rad), 'current': (speed m/s, TO rad)}
+    disturbances: Dict[str, Tuple[float, float]] = field(default_factory=dict)
 
     @property
     def case(self) -> Tuple[str, str]:
@@ -311,7 +320,11 @@ def analyse_run(bag: Path) -> Run:
                                                      path_name, swaps)
     t, x, y = state.time_s[keep], state.x_L[keep], state.y_L[keep]
     rudder = state.rudder_angle_rad[keep]
-    cte = path_cross_track_error_L(np.column_stack((x, y)), polyline_L(start_L, wp_L))
+    poly = polyline_L(start_L, wp_L)
+    cte = path_cross_track_error_L(np.column_stack((x, y)), poly)
+    signed = path_cross_track_error_L(np.column_stack((x, y)), poly, signed=True)
+    heading_error = np.degrees(path_heading_error_rad(np.column_stack((x, y)),
+                                                      state.heading_rad[keep], poly))
     metrics = compute_metrics(t, x, y, rudder, wp_L, start_xy_L=start_L, cte_L=cte)
     completed = bool(sidecar['completed']) if 'completed' in sidecar \
         else bool(metrics['completed'])
@@ -319,7 +332,31 @@ def analyse_run(bag: Path) -> Run:
                labels_from=labels_from, sidecar=sidecar, time_s=t, x_L=x, y_L=y,
                rudder_deg=np.degrees(rudder), cte_L=cte, start_L=np.asarray(start_L),
                waypoints_L=np.asarray(wp_L), metrics=metrics, completed=completed,
-               swaps=swaps, notes=notes + path_notes)
+               swaps=swaps, notes=notes + path_notes, cte_signed_L=signed,
+               heading_error_deg=heading_error,
+               disturbances=recorded_disturbances(state, keep))
+
+
+def recorded_disturbances(state, keep: np.ndarray) -> Dict[str, Tuple[float, float]]:
+    """Mean wind and current of the kept samples, where the recording has them non-zero.
+
+    {'wind': (speed m/s, direction it comes FROM rad), 'current': (speed m/s, direction it
+    flows TO rad)}, NED; vector means, so that a gusty or turning wind averages right. The
+    current is read where the ShipState series carries ``current_speed_mps`` and
+    ``current_to_rad``.
+    """
+    out: Dict[str, Tuple[float, float]] = {}
+    for key, speed_name, dir_name in (('wind', 'wind_speed_mps', 'wind_from_rad'),
+                                      ('current', 'current_speed_mps', 'current_to_rad')):
+        speed, direction = getattr(state, speed_name, None), getattr(state, dir_name, None)
+        if speed is None or direction is None or len(keep) == 0:
+            continue
+        sp, di = np.asarray(speed, dtype=float)[keep], np.asarray(direction, dtype=float)[keep]
+        if not np.any(np.abs(sp) > 0.0):
+            continue
+        north, east = float(np.mean(sp * np.cos(di))), float(np.mean(sp * np.sin(di)))
+        out[key] = (math.hypot(north, east), math.atan2(east, north))
+    return out
 
 
 # --- comparison -----------------------------------------------------------------------------
@@ -436,27 +473,112 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
     return [traj, series]
 
 
+#: Candidate places of the zoomed inset and of the disturbance arrows (axes fraction).
+_BOXES = ((0.62, 0.62, 0.36, 0.36), (0.02, 0.62, 0.36, 0.36), (0.62, 0.02, 0.36, 0.36),
+          (0.02, 0.02, 0.36, 0.36), (0.32, 0.32, 0.36, 0.36))
+
+
+def _draw_chart(ax, ref: Run, case_runs: Sequence[Run], others: Dict[str, str],
+                legend: bool) -> None:
+    """Planned path, waypoint circles, start and every track (chart view: east right)."""
+    from matplotlib.patches import Circle
+
+    poly = polyline_L(ref.start_L, ref.waypoints_L)
+    ax.plot(poly[:, 1], poly[:, 0], '--', color='0.45', lw=1.2,
+            label='planned path' if legend else None)
+    for xw, yw in ref.waypoints_L:
+        ax.add_patch(Circle((yw, xw), REACH_TOLERANCE_L, fill=False, color='0.6', lw=0.6))
+    ax.plot(ref.waypoints_L[:, 1], ref.waypoints_L[:, 0], 'o', color='0.3', ms=4,
+            label='waypoints (0.5 L circles)' if legend else None)
+    ax.plot([ref.start_L[1]], [ref.start_L[0]], marker='*', color='k', ms=13, ls='none',
+            label='start' if legend else None)
+    for run in case_runs:
+        ax.plot(run.y_L, run.x_L, '-', color=_color(run, others), lw=1.6,
+                label=_label(run, case_runs) if legend else None)
+
+
+def _direction_arrows(ax, run: Run, color: str, count: int = 6) -> None:
+    """Arrow heads along a track, evenly spaced in distance, pointing the way the ship went."""
+    step = np.hypot(np.diff(run.x_L), np.diff(run.y_L))
+    if len(step) < 2 or step.sum() <= 0.0:
+        return
+    along = np.concatenate(([0.0], np.cumsum(step)))
+    for frac in (np.arange(count) + 0.5) / count:
+        i = int(min(np.searchsorted(along, frac * along[-1]), len(step) - 1))
+        ax.annotate('', xy=(run.y_L[i + 1], run.x_L[i + 1]), xytext=(run.y_L[i], run.x_L[i]),
+                    arrowprops=dict(arrowstyle='-|>', color=color, lw=0.0, mutation_scale=16))
+
+
+def _free_boxes(ax, points_yx: np.ndarray) -> List[Tuple[float, ...]]:
+    """The candidate boxes, emptiest first (fewest plotted points inside, in axes fraction)."""
+    ax.apply_aspect()
+    frac = ax.transAxes.inverted().transform(ax.transData.transform(points_yx))
+
+    def filled(box):
+        x0, y0, w, h = box
+        inside = ((frac[:, 0] > x0 - 0.02) & (frac[:, 0] < x0 + w + 0.02)
+                  & (frac[:, 1] > y0 - 0.02) & (frac[:, 1] < y0 + h + 0.02))
+        return int(inside.sum())
+    return sorted(_BOXES, key=filled)
+
+
+def _zoom_window(case_runs: Sequence[Run]) -> Tuple[float, float, float]:
+    """(east, north, half width) [L] of the zoom: around the largest deviation from the path,
+    where the tracks lie on top of each other at full scale."""
+    worst = max(case_runs, key=lambda r: float(np.max(r.cte_L)))
+    k = int(np.argmax(worst.cte_L))
+    half = float(np.clip(2.5 * worst.cte_L[k], 0.75, 3.0))
+    return float(worst.y_L[k]), float(worst.x_L[k]), half
+
+
+def _zoom_inset(ax, box, ref: Run, case_runs: Sequence[Run], others: Dict[str, str]) -> None:
+    """A zoomed inset of the chart at ``box`` (axes fraction), its area marked on the chart."""
+    east, north, half = _zoom_window(case_runs)
+    axins = ax.inset_axes(list(box))
+    _draw_chart(axins, ref, case_runs, others, legend=False)
+    axins.set_xlim(east - half, east + half)
+    axins.set_ylim(north - half, north + half)
+    axins.set_aspect('equal', adjustable='datalim')
+    axins.tick_params(labelsize=7)
+    axins.set_title(f'zoom, {2 * half:.1f} L wide', fontsize=7, pad=2)
+    axins.grid(True, lw=0.3, alpha=0.5)
+    ax.indicate_inset_zoom(axins, edgecolor='0.35')
+
+
+def _disturbance_arrows(ax, box, disturbances: Dict[str, Tuple[float, float]]) -> None:
+    """Wind (blowing to) and current (setting to) arrows with their figures, in ``box``."""
+    rows = []
+    if 'wind' in disturbances:
+        speed, from_rad = disturbances['wind']
+        rows.append(('tab:cyan', from_rad + math.pi,
+                     f'wind {speed:.1f} m/s from {math.degrees(from_rad) % 360:.0f}\u00b0'))
+    if 'current' in disturbances:
+        speed, to_rad = disturbances['current']
+        to_rad = to_rad if speed >= 0 else to_rad + math.pi
+        rows.append(('tab:brown', to_rad,
+                     f'current {abs(speed):.2f} m/s to {math.degrees(to_rad) % 360:.0f}\u00b0'))
+    x0, y0, w, h = box
+    for n, (color, to_rad, text) in enumerate(rows):
+        cx, cy = x0 + 0.07, y0 + h - 0.08 - 0.16 * n
+        dx, dy = 0.055 * math.sin(to_rad), 0.055 * math.cos(to_rad)   # east right, north up
+        ax.annotate('', xy=(cx + dx, cy + dy), xytext=(cx - dx, cy - dy),
+                    xycoords='axes fraction',
+                    arrowprops=dict(arrowstyle='-|>', color=color, lw=2.0, mutation_scale=14))
+        ax.text(cx + 0.08, cy, text, transform=ax.transAxes, fontsize=8, va='center',
+                bbox=dict(boxstyle='round', fc='white', ec=color, alpha=0.85))
+
+
 def _plot_trajectories(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
                        others: Dict[str, str]) -> str:
     """The chart-view trajectory figure of one case; returns its file name."""
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
 
     ref = case_runs[0]
-    poly = polyline_L(ref.start_L, ref.waypoints_L)
-
-    # Trajectories: chart view (east right, north up), like a map of the NED plane.
-    fig, ax = plt.subplots(figsize=(7.0, 6.5))
-    ax.plot(poly[:, 1], poly[:, 0], '--', color='0.45', lw=1.2, label='planned path')
-    for j, (xw, yw) in enumerate(ref.waypoints_L):
-        ax.add_patch(Circle((yw, xw), REACH_TOLERANCE_L, fill=False, color='0.6', lw=0.6))
-    ax.plot(ref.waypoints_L[:, 1], ref.waypoints_L[:, 0], 'o', color='0.3', ms=4,
-            label='waypoints')
-    ax.plot([ref.start_L[1]], [ref.start_L[0]], marker='*', color='k', ms=13, ls='none',
-            label='start')
+    fig, ax = plt.subplots(figsize=(7.5, 7.8))
+    _draw_chart(ax, ref, case_runs, others, legend=True)
     for run in case_runs:
         color = _color(run, others)
-        ax.plot(run.y_L, run.x_L, '-', color=color, lw=1.6, label=_label(run, case_runs))
+        _direction_arrows(ax, run, color)
         for swap in run.swaps:
             k = int(np.argmin(np.abs(run.time_s - swap['at_time_s'])))
             ax.plot(run.y_L[k], run.x_L[k], 'X', color=color, ms=10, mec='k')
@@ -465,41 +587,54 @@ def _plot_trajectories(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
     ax.set_xlabel('y (east) [L]')
     ax.set_ylabel('x (north) [L]')
     ax.set_aspect('equal', adjustable='datalim')
+    ax.margins(0.12)
     ax.grid(True, lw=0.4, alpha=0.6)
     ax.set_title(f'{case[0]}, {case[1]}: trajectories (NED, chart view)')
-    ax.legend(loc='best', fontsize=8)
-    fig.tight_layout()
+    ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.08), ncol=3, fontsize=8)
+    poly = polyline_L(ref.start_L, ref.waypoints_L)
+    points = np.vstack([poly[:, ::-1]] + [np.column_stack((r.y_L, r.x_L)) for r in case_runs])
+    boxes = _free_boxes(ax, points)
+    _zoom_inset(ax, boxes[0], ref, case_runs, others)
+    disturbances = ref.disturbances
+    if disturbances:
+        _disturbance_arrows(ax, next(b for b in boxes[1:] if b[0] != 0.32), disturbances)
     traj = f'{stem}_trajectory.png'
-    fig.savefig(out_dir / traj, dpi=120)
+    fig.savefig(out_dir / traj, dpi=120, bbox_inches='tight')
     plt.close(fig)
     return traj
 
 
 def _plot_series(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
                  others: Dict[str, str]) -> str:
-    """Cross-track error and rudder angle against time; returns the file name."""
+    """Signed cross-track error, heading error to the path and rudder angle against time."""
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
     for run in case_runs:
         color = _color(run, others)
         label = _label(run, case_runs)
-        ax1.plot(run.time_s, run.cte_L, color=color, lw=1.2, label=label)
-        ax2.plot(run.time_s, run.rudder_deg, color=color, lw=1.0, label=label)
+        cte = run.cte_signed_L if run.cte_signed_L is not None else run.cte_L
+        axes[0].plot(run.time_s, cte, color=color, lw=1.2, label=label)
+        if run.heading_error_deg is not None:
+            axes[1].plot(run.time_s, run.heading_error_deg, color=color, lw=1.0, label=label)
+        axes[2].plot(run.time_s, run.rudder_deg, color=color, lw=1.0, label=label)
         for swap in run.swaps:
-            for ax in (ax1, ax2):
+            for ax in axes:
                 ax.axvline(swap['at_time_s'], color=color, ls=':', lw=1.2)
-            ax1.annotate(_swap_note(swap), (swap['at_time_s'], 1.0),
-                         xycoords=('data', 'axes fraction'), xytext=(3, -12),
-                         textcoords='offset points', fontsize=8)
-    ax1.set_ylim(bottom=0.0)
-    ax1.set_ylabel('cross-track error [L]')
-    ax2.set_ylabel('rudder angle \u03b4 [deg]')
-    ax2.set_xlabel('simulation time [s]')
-    for ax in (ax1, ax2):
+            axes[0].annotate(_swap_note(swap), (swap['at_time_s'], 1.0),
+                             xycoords=('data', 'axes fraction'), xytext=(3, -12),
+                             textcoords='offset points', fontsize=8)
+    for ax in axes[:2]:
+        ax.axhline(0.0, color='0.4', lw=0.7)
+    axes[0].set_ylabel('cross-track error [L]\n(+ = starboard of path)')
+    axes[1].set_ylabel('heading error [deg]\n(\u03c8 - path course)')
+    axes[2].set_ylabel('rudder angle \u03b4 [deg]')
+    axes[2].set_xlabel('simulation time [s]')
+    for ax in axes:
         ax.grid(True, lw=0.4, alpha=0.6)
-    ax1.legend(loc='best', fontsize=8)
-    ax1.set_title(f'{case[0]}, {case[1]}: distance to the planned path and rudder')
+    axes[0].legend(loc='best', fontsize=8)
+    axes[0].set_title(f'{case[0]}, {case[1]}: signed cross-track error, heading error to '
+                      'the path, rudder')
     fig.tight_layout()
     series = f'{stem}_timeseries.png'
     fig.savefig(out_dir / series, dpi=120)
@@ -548,7 +683,12 @@ def write_outputs(runs: Sequence[Run], skipped: Sequence[str], out_dir: Path) ->
         md += ['## Skipped', ''] + [f'- {s}' for s in skipped] + ['']
     md += ['Figures: trajectories in the NED plane drawn as a chart (y east to the right, '
            'x north up, equal aspect, in ship lengths L); circles: the 0.5 L success region '
-           'of each waypoint; star: the start; X: a controller swap.', '']
+           'of each waypoint; star: the start; arrow heads: the direction of travel; X: a '
+           'controller swap; the inset zooms in where the tracks lie farthest from the path '
+           '(its area framed on the chart); the wind (blowing to) and current (setting to) '
+           'arrows give their recorded mean. Time series: the cross-track error signed (+ = '
+           'ship to starboard of the planned path), the heading relative to the course of the '
+           'nearest path segment, the rudder angle.', '']
     (out_dir / 'report.md').write_text('\n'.join(md))
     printed += ['All runs:', runs_table(runs)]
     if skipped:

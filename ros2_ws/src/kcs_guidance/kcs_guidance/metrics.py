@@ -24,11 +24,33 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from kcs_guidance.paths import polyline_L
+from kcs_sim.angles import ssa
 from kcs_sim.constants import L_M
 
 #: Default reach tolerance of the metrics [L]: the paper's success region (Sec. 4.4).
 REACH_TOLERANCE_L = 0.5
 _CHUNK = 16384  # rows per block of the (T, S) distance computation
+
+
+def _nearest_segments(p: np.ndarray, v: np.ndarray):
+    """Per chunk of points: (first row, distance, owning segment index, cross product).
+
+    The nearest point of the polyline ``v`` (V >= 2, (V, 2)) to each point of ``p`` (T, 2);
+    the cross product d x (p - a) of the owning segment is > 0 to port, < 0 to starboard.
+    """
+    a = v[:-1]                                   # (S, 2) segment starts
+    d = v[1:] - a                                # (S, 2) segment vectors
+    len2 = np.einsum("ij,ij->i", d, d)
+    len2 = np.where(len2 > 0.0, len2, 1.0)       # a zero-length segment degenerates to a point
+    for i0 in range(0, len(p), _CHUNK):
+        rel = p[i0:i0 + _CHUNK, None, :] - a[None, :, :]           # (t, S, 2)
+        t = np.clip(np.einsum("tsj,sj->ts", rel, d) / len2, 0.0, 1.0)
+        diff = rel - t[..., None] * d[None, :, :]
+        dist2 = np.einsum("tsj,tsj->ts", diff, diff)
+        j = np.argmin(dist2, axis=1)
+        rows = np.arange(len(j))
+        cross = d[j, 0] * rel[rows, j, 1] - d[j, 1] * rel[rows, j, 0]
+        yield i0, np.sqrt(dist2[rows, j]), j, cross
 
 
 def path_cross_track_error_L(xy_L: np.ndarray, polyline_vertices_L: np.ndarray,
@@ -45,24 +67,32 @@ def path_cross_track_error_L(xy_L: np.ndarray, polyline_vertices_L: np.ndarray,
         raise ValueError("polyline needs at least one vertex")
     if len(v) == 1:
         return np.hypot(p[:, 0] - v[0, 0], p[:, 1] - v[0, 1])
-    a = v[:-1]                                   # (S, 2) segment starts
-    d = v[1:] - a                                # (S, 2) segment vectors
-    len2 = np.einsum("ij,ij->i", d, d)
-    len2 = np.where(len2 > 0.0, len2, 1.0)       # a zero-length segment degenerates to a point
     out = np.empty(len(p))
-    for i0 in range(0, len(p), _CHUNK):
-        rel = p[i0:i0 + _CHUNK, None, :] - a[None, :, :]           # (t, S, 2)
-        t = np.clip(np.einsum("tsj,sj->ts", rel, d) / len2, 0.0, 1.0)
-        diff = rel - t[..., None] * d[None, :, :]
-        dist2 = np.einsum("tsj,tsj->ts", diff, diff)
-        j = np.argmin(dist2, axis=1)
-        rows = np.arange(len(j))
-        dist = np.sqrt(dist2[rows, j])
+    for i0, dist, _, cross in _nearest_segments(p, v):
         if signed:
-            cross = d[j, 0] * rel[rows, j, 1] - d[j, 1] * rel[rows, j, 0]
             dist = np.where(cross < 0.0, -dist, dist)
-        out[i0:i0 + _CHUNK] = dist
+        out[i0:i0 + len(dist)] = dist
     return out
+
+
+def path_heading_error_rad(xy_L: np.ndarray, heading_rad: np.ndarray,
+                           polyline_vertices_L: np.ndarray) -> np.ndarray:
+    """Heading relative to the planned path (T,) [rad]: ssa(psi - chi_p) of the segment owning
+    the nearest point (chi_p = atan2(dy, dx), NED); > 0: heading to starboard of the path.
+
+    The same for every controller (it needs no desired heading); V >= 2 vertices.
+    """
+    p = np.asarray(xy_L, dtype=float).reshape(-1, 2)
+    psi = np.asarray(heading_rad, dtype=float).reshape(-1)
+    v = np.asarray(polyline_vertices_L, dtype=float).reshape(-1, 2)
+    if len(v) < 2 or len(psi) != len(p):
+        raise ValueError("need >= 2 polyline vertices and one heading per point")
+    d = v[1:] - v[:-1]
+    chi = np.arctan2(d[:, 1], d[:, 0])
+    out = np.empty(len(p))
+    for i0, _, j, _ in _nearest_segments(p, v):
+        out[i0:i0 + len(j)] = psi[i0:i0 + len(j)] - chi[j]
+    return ssa(out)
 
 
 def waypoints_reached(xy_L: np.ndarray, waypoints_L: np.ndarray,

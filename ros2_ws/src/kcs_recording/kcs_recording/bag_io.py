@@ -434,8 +434,8 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     Decodes with the message definitions stored in the bag (no installed interfaces needed):
     the ShipState stream of ``state_topic`` (consecutive repeats of one state, which the
     lockstep simulator re-offers until a controller answers, kept once; ``resets`` lists the
-    rows where the simulation restarted: time went back, or the step did not advance), the last WaypointPath of /kcs/path (None if
-    absent), every GuidanceStatus topic. Raises BagError naming the file for a missing,
+    rows where the simulation restarted: time went back, or the step did not advance), the
+    last WaypointPath of /kcs/path (None if absent), every GuidanceStatus topic. Raises BagError naming the file for a missing,
     unfinished, truncated or foreign recording, or one without ShipState messages.
     """
     from rosbags.highlevel import AnyReader
@@ -456,8 +456,7 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
             for conn, stamp_ns, raw in reader.messages(connections=wanted):
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == state_topic:
-                    prev = states[-1] if states else None
-                    if prev is not None and _same_state(prev, msg):
+                    if states and _same_state(states[-1], msg):
                         repeated += 1
                         continue
                     states.append(msg)
@@ -475,10 +474,9 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     if not states:
         raise BagError(f'{info.path}: no messages on {state_topic}')
     state = _state_series(states, state_ns)
-    # A restart: the clock went back, or the step did not advance (a reset at step 0 keeps
-    # time 0 but moves the ship; identical repeats were dropped above).
-    resets = [int(i) + 1 for i in np.flatnonzero((np.diff(state.time_s) < 0.0)
-                                                 | (np.diff(state.step) <= 0))]
+    # A reset at step 0 keeps time 0 but moves the ship (identical re-offers were dropped).
+    restart = (np.diff(state.time_s) < 0.0) | (np.diff(state.step) <= 0)
+    resets = [int(i) + 1 for i in np.flatnonzero(restart)]
     path = None
     if path_msg is not None:
         try:

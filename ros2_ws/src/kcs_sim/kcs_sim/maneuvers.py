@@ -307,37 +307,56 @@ def plot(turns: Dict[str, TurningResult], zigs: Dict[str, ZigzagResult],
     paths.append(path)
 
     for name, z in zigs.items():
-        fig, ax = plt.subplots(figsize=(8.5, 4.5))
-        t_s = z.t_nd * TIME_SCALE_S
-        ax.plot(t_s, np.degrees(z.states[:, PSI]), color="tab:blue", label="heading change")
-        ax.plot(t_s, np.degrees(z.states[:, 6]), color="tab:orange", label="rudder angle")
-        ax.step(t_s, np.degrees(z.delta_c_rad), where="post", color="tab:orange", ls=":",
-                lw=0.8, label="rudder command")
-        for sgn in (-1.0, 1.0):
-            ax.axhline(sgn * z.heading_deg, color="k", lw=0.6, ls="--")
-        first_lim = lim["zz10_first_deg"] if z.rudder_deg == 10.0 else lim["zz20_first_deg"]
-        ax.axhline(z.heading_deg + first_lim, color="tab:red", lw=0.8, ls="-.",
-                   label=f"IMO limit, 1st overshoot {first_lim:.1f} deg")
-        if z.rudder_deg == 10.0:
-            ax.axhline(-(z.heading_deg + lim["zz10_second_deg"]), color="tab:purple", lw=0.8,
-                       ls="-.", label=f"IMO limit, 2nd overshoot {lim['zz10_second_deg']:.1f} "
-                                      "deg")
-        for k, (tp, psi_deg) in enumerate(z.peaks[:2]):
-            ax.plot(tp * TIME_SCALE_S, psi_deg, "kv" if psi_deg > 0 else "k^")
-            ax.annotate(f"overshoot {k + 1}: {z.overshoot_deg[k]:.2f} deg",
-                        (tp * TIME_SCALE_S, psi_deg), textcoords="offset points",
-                        xytext=(6, 6 if psi_deg > 0 else -14), fontsize=8)
-        ax.margins(y=0.12)
-        ax.set_xlabel("time [s] (full scale)")
-        ax.set_ylabel("angle [deg]")
-        ax.set_title(f"KCS {name} zig-zag from u' = 1 (Fn 0.26)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=3)
-        path = os.path.join(out_dir, f"zigzag_{name.replace('/', '_')}.png")
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(fig)
-        paths.append(path)
+        paths.append(_plot_zigzag(plt, name, z, lim, out_dir))
     return paths
+
+
+def _plot_zigzag(plt, name: str, z: ZigzagResult, lim: Dict[str, float], out_dir: str) -> str:
+    """One zig-zag figure; each overshoot and IMO limit is labelled where its value is: as a
+    bracket from the +-b heading line to the peak (to the limit line), not beside the line."""
+    fig, ax = plt.subplots(figsize=(8.5, 4.8))
+    t_s = z.t_nd * TIME_SCALE_S
+    b = z.heading_deg
+    ax.plot(t_s, np.degrees(z.states[:, PSI]), color="tab:blue", label="heading change")
+    ax.plot(t_s, np.degrees(z.states[:, 6]), color="tab:orange", label="rudder angle")
+    ax.step(t_s, np.degrees(z.delta_c_rad), where="post", color="tab:orange", ls=":",
+            lw=0.8, label="rudder command")
+    for sgn in (-1.0, 1.0):
+        ax.axhline(sgn * b, color="k", lw=0.6, ls="--")
+    limits = [(1.0, lim["zz10_first_deg"] if z.rudder_deg == 10.0 else lim["zz20_first_deg"],
+               "1st", "tab:red")]
+    if z.rudder_deg == 10.0:
+        limits.append((-1.0, lim["zz10_second_deg"], "2nd", "tab:purple"))
+    t_end = t_s[-1]
+    for sgn, limit, nth, colour in limits:
+        level = sgn * (b + limit)
+        ax.axhline(level, color=colour, lw=0.8, ls="-.",
+                   label=f"IMO limit, {nth} overshoot: {b:g} + {limit:.1f} = {b + limit:.1f} deg")
+        ax.annotate("", xy=(t_end, level), xytext=(t_end, sgn * b),
+                    arrowprops=dict(arrowstyle="<->", color=colour, lw=0.8))
+        ax.annotate(f"limit {limit:.1f} deg", (t_end, sgn * (b + limit / 2)), color=colour,
+                    textcoords="offset points", xytext=(-4, 0), ha="right", va="center",
+                    fontsize=8)
+    for k, (tp, psi_deg) in enumerate(z.peaks[:2]):
+        sgn = 1.0 if psi_deg > 0 else -1.0
+        t_peak = tp * TIME_SCALE_S
+        ax.plot(t_peak, psi_deg, "kv" if sgn > 0 else "k^")
+        ax.annotate("", xy=(t_peak, psi_deg), xytext=(t_peak, sgn * b),
+                    arrowprops=dict(arrowstyle="<->", color="k", lw=0.8, shrinkA=0, shrinkB=0))
+        ax.annotate(f"{('1st', '2nd')[k]} overshoot {z.overshoot_deg[k]:.2f} deg",
+                    (t_peak, sgn * b + (psi_deg - sgn * b) / 2), textcoords="offset points",
+                    xytext=(6, 0), va="center", fontsize=8)
+    ax.margins(y=0.12)
+    ax.set_xlabel("time [s] (full scale)")
+    ax.set_ylabel("angle [deg]")
+    ax.set_title(f"KCS {name} zig-zag from u' = 1 (Fn 0.26); overshoot = heading beyond "
+                 f"+-{b:g} deg")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
+    path = os.path.join(out_dir, f"zigzag_{name.replace('/', '_')}.png")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
 
 
 def main(argv: Optional[List[str]] = None) -> int:
