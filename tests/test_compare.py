@@ -166,3 +166,56 @@ def test_a_swap_recorded_by_hand_is_labelled_as_a_swap(tmp_path):
     bag2 = straight_run(tmp_path / 'line_calm_pd', 0.5, lambda k: 1.0,
                         controllers=lambda k: 'pd' if k < 10 else 'ddpg')
     assert analyse_run(bag2).controller == 'pd->ddpg'
+
+
+def test_signed_error_heading_error_and_wind_of_a_recording(tmp_path):
+    """East of a northbound path is starboard (+); a heading 5 deg east of north is +5 deg;
+    the recorded wind comes back as its mean (speed, FROM direction)."""
+    from kcs_interfaces.msg import ShipState
+    from kcs_bringup.compare import analyse_run
+    from kcs_sim import messages as m
+    from kcs_sim.constants import L_M, U_DES_MPS
+
+    items = [('/kcs/path', m.waypoint_path_msg('line', START_L, WAYPOINTS_L), 0)]
+    for k in range(N):
+        t = k * DT_S
+        s = ShipState(step=k, x_north_m=0.5 * k * L_M, y_east_m=0.5 * L_M,
+                      heading_rad=math.radians(5.0), surge_mps=U_DES_MPS,
+                      speed_mps=U_DES_MPS, controller='pd', wind_speed_mps=7.5,
+                      wind_from_rad=math.radians(90.0))
+        s.header.stamp = m.seconds_to_stamp(t)
+        items.append(('/kcs/state', s, int(round(t * 1e9))))
+    run = analyse_run(write_bag(tmp_path / 'line_wind_pd', items))
+    np.testing.assert_allclose(run.cte_signed_L, 0.5, atol=1e-9)
+    np.testing.assert_allclose(run.cte_L, 0.5, atol=1e-9)
+    np.testing.assert_allclose(run.heading_error_deg, 5.0, atol=1e-9)
+    speed, from_rad = run.disturbances['wind']
+    assert speed == pytest.approx(7.5) and math.degrees(from_rad) == pytest.approx(90.0)
+    assert 'current' not in run.disturbances
+
+
+def test_a_reset_at_step_zero_starts_the_compared_run(tmp_path):
+    """An interactive recording: state 0 at the origin (re-offered), then the path node's
+    reset to another start at step 0 and time 0: the comparison uses the part after it."""
+    from kcs_interfaces.msg import ShipState
+    from kcs_bringup.compare import analyse_run
+    from kcs_recording import bag_io
+    from kcs_sim import messages as m
+    from kcs_sim.constants import L_M, U_DES_MPS
+
+    items = [('/kcs/path', m.waypoint_path_msg('line', START_L, WAYPOINTS_L), 0)]
+    origin = ShipState(step=0, x_north_m=0.0, y_east_m=-3.0 * L_M, surge_mps=U_DES_MPS,
+                       controller='none')
+    items += [('/kcs/state', origin, 0)] * 3          # re-offers: one state
+    for k in range(N):
+        t = k * DT_S
+        s = ShipState(step=k, x_north_m=0.5 * k * L_M, surge_mps=U_DES_MPS,
+                      controller='pd' if k else 'none')
+        s.header.stamp = m.seconds_to_stamp(t)
+        items.append(('/kcs/state', s, int(round(t * 1e9))))
+    bag = write_bag(tmp_path / 'line_calm_pd', items)
+    data = bag_io.read_run(bag)
+    assert data.resets == [1] and data.repeated_states == 2
+    run = analyse_run(bag)
+    assert run.x_L[0] == 0.0 and run.y_L[0] == 0.0 and len(run.time_s) == N
+    assert run.metrics['rms_cte_L'] == pytest.approx(0.0, abs=1e-12)

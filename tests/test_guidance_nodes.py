@@ -62,6 +62,12 @@ def test_pd_ilos_graph_completes_a_short_path_and_equals_in_process(node_process
     assert roskit.wait_until(lambda: any(s.step == k_end for s in states.messages), 10,
                              executor=ros_node.executor_), \
         (k_end, len(states), max((s.step for s in states.messages), default=None))
+    # The simulator follows the active controller's status and holds at the end (default):
+    # at most the one step it may take before the finished status reaches it.
+    assert roskit.wait_until(lambda: 'path finished at step' in procs[-1].output(), 20,
+                             executor=ros_node.executor_), procs[-1].output()[-1500:]
+    assert 'at_path_end=hold' in procs[-1].output() and procs[-1].alive()
+    assert max(s.step for s in states.messages) <= k_end + 1
     procs[-1].stop()
     seq = roskit.states_until(states.messages, k_end)
     assert [s.step for s in seq] == list(range(k_end + 1))

@@ -137,3 +137,16 @@ def test_bad_inputs_are_refused(kwargs, words):
     args.update(kwargs)
     with pytest.raises(ValueError, match=words):
         compute_metrics(**args)
+
+
+def test_heading_error_is_relative_to_the_nearest_segment():
+    from kcs_guidance.metrics import path_heading_error_rad
+
+    poly = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])   # north, then east
+    pts = np.array([[5.0, 1.0], [5.0, -1.0], [12.0, 5.0], [9.0, 5.0]])
+    psi = np.radians([0.0, 10.0, 80.0, -170.0])
+    err = np.degrees(path_heading_error_rad(pts, psi, poly))
+    # On the northbound leg: psi itself; on the eastbound leg: psi - 90 deg, wrapped.
+    np.testing.assert_allclose(err, [0.0, 10.0, -10.0, 100.0], atol=1e-12)
+    with pytest.raises(ValueError):
+        path_heading_error_rad(pts, psi[:2], poly)

@@ -238,3 +238,12 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_STREAM)
     assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
     assert late.messages and late.messages[0].step == 0   # the late listener saw the start
+
+
+def test_at_path_end_is_validated_at_start():
+    res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
+                          '-p', 'at_path_end:=sail'], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert "invalid parameter 'at_path_end'" in res.stderr
+    assert "['hold', 'stop', 'continue']" in res.stderr

@@ -341,7 +341,8 @@ def recorded_disturbances(state, keep: np.ndarray) -> Dict[str, Tuple[float, flo
     """Mean wind and current of the kept samples, where the recording has them non-zero.
 
     {'wind': (speed m/s, direction it comes FROM rad), 'current': (speed m/s, direction it
-    flows TO rad)}, NED; vector means, so that a gusty or turning wind averages right. The
+    flows TO rad)}, NED; vector means over the samples where it is non-zero, so that a gusty
+    or turning wind averages right. The
     current is read where the ShipState series carries ``current_speed_mps`` and
     ``current_to_rad``.
     """
@@ -352,9 +353,11 @@ def recorded_disturbances(state, keep: np.ndarray) -> Dict[str, Tuple[float, flo
         if speed is None or direction is None or len(keep) == 0:
             continue
         sp, di = np.asarray(speed, dtype=float)[keep], np.asarray(direction, dtype=float)[keep]
-        if not np.any(np.abs(sp) > 0.0):
+        on = np.abs(sp) > 0.0          # state 0 carries none: nothing applied before it
+        if not np.any(on):
             continue
-        north, east = float(np.mean(sp * np.cos(di))), float(np.mean(sp * np.sin(di)))
+        north = float(np.mean(sp[on] * np.cos(di[on])))
+        east = float(np.mean(sp[on] * np.sin(di[on])))
         out[key] = (math.hypot(north, east), math.atan2(east, north))
     return out
 
@@ -473,9 +476,13 @@ def plot_case(case: Tuple[str, str], case_runs: Sequence[Run], out_dir: Path) ->
     return [traj, series]
 
 
-#: Candidate places of the zoomed inset and of the disturbance arrows (axes fraction).
-_BOXES = ((0.62, 0.62, 0.36, 0.36), (0.02, 0.62, 0.36, 0.36), (0.62, 0.02, 0.36, 0.36),
-          (0.02, 0.02, 0.36, 0.36), (0.32, 0.32, 0.36, 0.36))
+#: Candidate places (x0, y0, width, height; axes fraction) of the zoomed inset, and of the
+#: wind and current arrows (the corners).
+_BOXES = tuple((x0, y0, size, size) for size in (0.36, 0.31, 0.26)
+               for x0 in (0.09, 0.5 - size / 2, 0.98 - size)    # room for the inset's ticks
+               for y0 in (0.95 - size, 0.5 - size / 2, 0.07))
+_CORNERS = ((0.02, 0.80, 0.34, 0.18), (0.64, 0.80, 0.34, 0.18), (0.02, 0.02, 0.34, 0.18),
+            (0.64, 0.02, 0.34, 0.18))
 
 
 def _draw_chart(ax, ref: Run, case_runs: Sequence[Run], others: Dict[str, str],
@@ -509,7 +516,7 @@ def _direction_arrows(ax, run: Run, color: str, count: int = 6) -> None:
                     arrowprops=dict(arrowstyle='-|>', color=color, lw=0.0, mutation_scale=16))
 
 
-def _free_boxes(ax, points_yx: np.ndarray) -> List[Tuple[float, ...]]:
+def _free_boxes(ax, points_yx: np.ndarray, boxes=_BOXES) -> List[Tuple[float, ...]]:
     """The candidate boxes, emptiest first (fewest plotted points inside, in axes fraction)."""
     ax.apply_aspect()
     frac = ax.transAxes.inverted().transform(ax.transData.transform(points_yx))
@@ -519,16 +526,31 @@ def _free_boxes(ax, points_yx: np.ndarray) -> List[Tuple[float, ...]]:
         inside = ((frac[:, 0] > x0 - 0.02) & (frac[:, 0] < x0 + w + 0.02)
                   & (frac[:, 1] > y0 - 0.02) & (frac[:, 1] < y0 + h + 0.02))
         return int(inside.sum())
-    return sorted(_BOXES, key=filled)
+    return sorted(boxes, key=lambda box: (filled(box), -box[2] * box[3]))   # then the larger
+
+
+def _overlap(a, b) -> bool:
+    """Whether two (x0, y0, width, height) boxes overlap."""
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
 
 
 def _zoom_window(case_runs: Sequence[Run]) -> Tuple[float, float, float]:
-    """(east, north, half width) [L] of the zoom: around the largest deviation from the path,
-    where the tracks lie on top of each other at full scale."""
-    worst = max(case_runs, key=lambda r: float(np.max(r.cte_L)))
-    k = int(np.argmax(worst.cte_L))
-    half = float(np.clip(2.5 * worst.cte_L[k], 0.75, 3.0))
-    return float(worst.y_L[k]), float(worst.x_L[k]), half
+    """(east, north, half width) [L] of the zoom, where the tracks lie on top of each other at
+    full scale: around the point where two runs' tracks are farthest apart (the middle 90 % of
+    the first run, so that different end points do not count), or, for one run, where it is
+    farthest from the planned path."""
+    ref = case_runs[0]
+    n = len(ref.x_L)
+    mid = slice(n // 20, max(n - n // 20, n // 20 + 1))
+    pts = np.column_stack((ref.x_L, ref.y_L))[mid]
+    if len(case_runs) > 1:
+        apart = np.max([path_cross_track_error_L(pts, np.column_stack((r.x_L, r.y_L)))
+                        for r in case_runs[1:]], axis=0)
+    else:
+        apart = ref.cte_L[mid]
+    k = int(np.argmax(apart))
+    half = float(np.clip(4.0 * apart[k], 0.75, 3.0))
+    return float(pts[k, 1]), float(pts[k, 0]), half
 
 
 def _zoom_inset(ax, box, ref: Run, case_runs: Sequence[Run], others: Dict[str, str]) -> None:
@@ -538,7 +560,7 @@ def _zoom_inset(ax, box, ref: Run, case_runs: Sequence[Run], others: Dict[str, s
     _draw_chart(axins, ref, case_runs, others, legend=False)
     axins.set_xlim(east - half, east + half)
     axins.set_ylim(north - half, north + half)
-    axins.set_aspect('equal', adjustable='datalim')
+    axins.set_aspect('equal', adjustable='box')
     axins.tick_params(labelsize=7)
     axins.set_title(f'zoom, {2 * half:.1f} L wide', fontsize=7, pad=2)
     axins.grid(True, lw=0.3, alpha=0.5)
@@ -559,12 +581,12 @@ def _disturbance_arrows(ax, box, disturbances: Dict[str, Tuple[float, float]]) -
                      f'current {abs(speed):.2f} m/s to {math.degrees(to_rad) % 360:.0f}\u00b0'))
     x0, y0, w, h = box
     for n, (color, to_rad, text) in enumerate(rows):
-        cx, cy = x0 + 0.07, y0 + h - 0.08 - 0.16 * n
-        dx, dy = 0.055 * math.sin(to_rad), 0.055 * math.cos(to_rad)   # east right, north up
+        cx, cy = x0 + 0.05, y0 + h - 0.05 - 0.09 * n
+        dx, dy = 0.035 * math.sin(to_rad), 0.035 * math.cos(to_rad)   # east right, north up
         ax.annotate('', xy=(cx + dx, cy + dy), xytext=(cx - dx, cy - dy),
                     xycoords='axes fraction',
                     arrowprops=dict(arrowstyle='-|>', color=color, lw=2.0, mutation_scale=14))
-        ax.text(cx + 0.08, cy, text, transform=ax.transAxes, fontsize=8, va='center',
+        ax.text(cx + 0.06, cy, text, transform=ax.transAxes, fontsize=8, va='center',
                 bbox=dict(boxstyle='round', fc='white', ec=color, alpha=0.85))
 
 
@@ -595,9 +617,10 @@ def _plot_trajectories(case, case_runs: Sequence[Run], out_dir: Path, stem: str,
     points = np.vstack([poly[:, ::-1]] + [np.column_stack((r.y_L, r.x_L)) for r in case_runs])
     boxes = _free_boxes(ax, points)
     _zoom_inset(ax, boxes[0], ref, case_runs, others)
-    disturbances = ref.disturbances
-    if disturbances:
-        _disturbance_arrows(ax, next(b for b in boxes[1:] if b[0] != 0.32), disturbances)
+    if ref.disturbances:
+        inset = boxes[0]
+        corners = [c for c in _CORNERS if not _overlap(c, inset)] or list(_CORNERS)
+        _disturbance_arrows(ax, _free_boxes(ax, points, corners)[0], ref.disturbances)
     traj = f'{stem}_trajectory.png'
     fig.savefig(out_dir / traj, dpi=120, bbox_inches='tight')
     plt.close(fig)

@@ -128,7 +128,8 @@ class SimulatorNode(Node):
             self._publish()
         self.get_logger().info(
             f"simulator up: mode={p['mode']}, step {p['step_period_s']:.3f} s "
-            f"({substeps} RK4 sub-steps), controller '{p['controller']}'")
+            f"({substeps} RK4 sub-steps), controller '{p['controller']}', at the path end: "
+            f"{p['at_path_end']} (status from {p['finished_topic'] or 'the active controller'})")
 
     # --- helpers ------------------------------------------------------------------------
     def _initial_state(self, x=None, y=None, psi=None, u=None):
@@ -168,6 +169,8 @@ class SimulatorNode(Node):
             self.get_logger().error(f'ship left the model domain, simulation halted '
                                     f'(call ~/reset to restart): {exc}')
             return
+        if self.core.step_index == 1:
+            self.get_logger().info(f"running: step 0 -> 1 with '{record.source}'")
         if record.timed_out:
             self._warn_throttled('timeout', f"no answer from controller '{self.core.controller}'"
                                  f' (miss {self.core.command_timeouts}, {record.source})')
