@@ -12,11 +12,11 @@ the wall timer, the latest command of the controller; when the answer to state k
 the tick that advances state k (a busy machine, or a tick shorter than the ILOS + PD round
 trip), that step applies the answer to state k - 1, one decision period (5.59 s) late.
 Measured here on the ellipse (260 steps): at 50x and 200x real time the RMS equals the
-lockstep run's to six digits (0.203420 L, no miss: every step applied its own answer); at 1000x (5.6 ms of wall
-time per step, so that many steps are late) it is 0.204028 L, +0.3 %. 2 % is six times that
-near-worst case of late steps, and still an order below the PD-ILOS vs DDPG differences the
-report draws conclusions from; a run that misses commands for seconds (held rudder) fails it,
-as it should. The start must be exact (the reset sets it; 1 mm).
+lockstep run's to six digits (0.203420 L, no miss: every step applied its own answer); at
+1000x (5.6 ms of wall time per step, so that many steps are late) it is 0.204028 L, +0.3 %.
+2 % is six times that near-worst case of late steps, and still an order below the PD-ILOS
+vs DDPG differences the report draws conclusions from; a run that misses commands for
+seconds (held rudder) fails it, as it should. The start must be exact (the reset sets it; 1 mm).
 """
 from __future__ import annotations
 

@@ -434,9 +434,9 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     Decodes with the message definitions stored in the bag (no installed interfaces needed):
     the ShipState stream of ``state_topic`` (consecutive repeats of one state, which the
     lockstep simulator re-offers until a controller answers, kept once; ``resets`` lists the
-    rows where the simulation restarted: time went back, or the step did not advance), the
-    last WaypointPath of /kcs/path (None if absent), every GuidanceStatus topic. Raises BagError naming the file for a missing,
-    unfinished, truncated or foreign recording, or one without ShipState messages.
+    rows where the simulation restarted: time went back or the step did not advance), the
+    last WaypointPath of /kcs/path (None if absent), every GuidanceStatus topic. BagError
+    names the file of a missing, unfinished, truncated, foreign or state-less recording.
     """
     from rosbags.highlevel import AnyReader
 
