@@ -95,7 +95,9 @@ def test_ilos_refuses_a_bad_path_and_keeps_the_previous_one(node_process, ros_no
     scenario_file = tmp_path / 'short.yaml'
     scenario_file.write_text(SHORT_PATH)
     guidance = roskit.Collector(ros_node, GuidanceStatus, m.TOPIC_GUIDANCE, QOS_HISTORY)
-    sc, procs = _start_graph(node_process, scenario_file, {'wait_for_subscribers': 2})
+    # Sailing on past the end of the short path: guidance must keep coming after the bad paths.
+    sc, procs = _start_graph(node_process, scenario_file,
+                             {'wait_for_subscribers': 2, 'at_path_end': 'continue'})
     ilos = procs[1]
     assert roskit.wait_until(lambda: len(guidance) > 3, 60, executor=ros_node.executor_), \
         ilos.output()
