@@ -62,6 +62,12 @@ def test_pd_ilos_graph_completes_a_short_path_and_equals_in_process(node_process
     assert roskit.wait_until(lambda: any(s.step == k_end for s in states.messages), 10,
                              executor=ros_node.executor_), \
         (k_end, len(states), max((s.step for s in states.messages), default=None))
+    # The simulator follows the active controller's status and holds at the end (default):
+    # at most the one step it may take before the finished status reaches it.
+    assert roskit.wait_until(lambda: 'path finished at step' in procs[-1].output(), 20,
+                             executor=ros_node.executor_), procs[-1].output()[-1500:]
+    assert 'at_path_end=hold' in procs[-1].output() and procs[-1].alive()
+    assert max(s.step for s in states.messages) <= k_end + 1
     procs[-1].stop()
     seq = roskit.states_until(states.messages, k_end)
     assert [s.step for s in seq] == list(range(k_end + 1))
@@ -89,7 +95,9 @@ def test_ilos_refuses_a_bad_path_and_keeps_the_previous_one(node_process, ros_no
     scenario_file = tmp_path / 'short.yaml'
     scenario_file.write_text(SHORT_PATH)
     guidance = roskit.Collector(ros_node, GuidanceStatus, m.TOPIC_GUIDANCE, QOS_HISTORY)
-    sc, procs = _start_graph(node_process, scenario_file, {'wait_for_subscribers': 2})
+    # Sailing on past the end of the short path: guidance must keep coming after the bad paths.
+    sc, procs = _start_graph(node_process, scenario_file,
+                             {'wait_for_subscribers': 2, 'at_path_end': 'continue'})
     ilos = procs[1]
     assert roskit.wait_until(lambda: len(guidance) > 3, 60, executor=ros_node.executor_), \
         ilos.output()
@@ -115,3 +123,15 @@ def test_path_node_refuses_an_invalid_scenario_file(node_process, tmp_path):
     assert proc.wait_exit(30) == 2
     out = proc.output()
     assert 'bad.yaml' in out and "invalid parameter 'scenario'" in out
+
+
+def test_path_node_names_the_known_scenarios_once_for_a_bad_name(node_process):
+    from kcs_guidance.paths import list_scenarios
+
+    proc = node_process('kcs_guidance', 'path', params={'scenario': 'no_such_case'})
+    assert proc.wait_exit(30) == 2
+    out = proc.output()
+    assert "invalid parameter 'scenario'" in out and 'no_such_case' in out, out
+    assert out.count('known:') == 1, out
+    for name in list_scenarios():
+        assert out.count(f' {name},') + out.count(f' {name})') == 1, (name, out)
