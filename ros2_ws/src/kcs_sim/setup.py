@@ -8,8 +8,9 @@ setup(
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'kcs_sim/sea_states.yaml']),
     ],
+    package_data={package_name: ['sea_states.yaml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='KCS autopilot maintainers',
@@ -20,6 +21,7 @@ setup(
         'console_scripts': [
             'simulator = kcs_sim.simulator_node:main',
             'wind = kcs_sim.wind_node:main',
+            'disturbance = kcs_sim.disturbance_node:main',
             'maneuvers = kcs_sim.maneuvers:main',
             'bench = kcs_sim.bench:main',
             'recorder = kcs_sim.moved:recorder',

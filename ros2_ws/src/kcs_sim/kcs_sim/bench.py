@@ -5,6 +5,9 @@
   :func:`kcs_sim.model.derivative_nd`;
 - single: :func:`kcs_sim.model.step_nd` over 0.3 nd with 3 RK4 sub-steps, one ship;
 - batched: ``step_nd`` on (N, 7) batches, N = 64, 256, 1024, a different rudder per ship;
+- disturbed: the single ship and the batches again with every disturbance on (Blendermann
+  wind of 15 m/s, a 1 m/s current, slow propeller revolutions; per-ship arrays in the batch),
+  reported beside the calm figures with the ratio disturbed / calm of the same run;
 - accuracy: position error at t' = 60 of a 35 deg turn (dt 0.3, 3 sub-steps) against
   solve_ivp (DOP853, rtol=1e-10, atol=1e-12), in ship lengths.
 
@@ -34,6 +37,10 @@ SUBSTEPS = 3
 BATCH_SIZES = (64, 256, 1024)
 DELTA_C_RAD = math.radians(35.0)
 TURN_T_ND = 60.0
+#: the disturbances of the "disturbed" cases: Blendermann wind, current, slow propeller
+DISTURBED = dict(wind_model="blendermann", current_speed_nd=1.0 / 12.35, current_to_rad=2.0,
+                 propeller_rps=1.2)
+WIND_ND, WIND_TO_RAD = 15.0 / 12.35, -1.0
 
 
 def _rate(run_chunk: Callable[[], int], budget_s: float, windows: int = 5) -> float:
@@ -70,27 +77,35 @@ def _baseline_chunk() -> Callable[[], int]:
     return chunk
 
 
-def _single_chunk() -> Callable[[], int]:
+def _single_chunk(disturbed: bool = False) -> Callable[[], int]:
     state = [initial_state()]
+    wind, kw = ((WIND_ND, WIND_TO_RAD), DISTURBED) if disturbed else ((0.0, 0.0), {})
 
     def chunk() -> int:
         y = state[0]
         for _ in range(2000):
-            y = step_nd(y, DELTA_C_RAD, DT_ND, substeps=SUBSTEPS)
+            y = step_nd(y, DELTA_C_RAD, DT_ND, wind[0], wind[1], SUBSTEPS, **kw)
         state[0] = y
         return 2000
     return chunk
 
 
-def _batch_chunk(n: int) -> Callable[[], int]:
+def _batch_chunk(n: int, disturbed: bool = False) -> Callable[[], int]:
     state = [np.tile(initial_state(), (n, 1))]
     delta_c = np.linspace(-DELTA_C_RAD, DELTA_C_RAD, n)
     calls = max(1, 20000 // n)
+    wind, kw = (0.0, 0.0), {}
+    if disturbed:   # a different wind, current and revolutions per ship
+        spread = np.linspace(0.8, 1.2, n)
+        wind = (WIND_ND * spread, WIND_TO_RAD * spread)
+        kw = dict(DISTURBED, current_speed_nd=DISTURBED["current_speed_nd"] * spread,
+                  current_to_rad=DISTURBED["current_to_rad"] * spread,
+                  propeller_rps=DISTURBED["propeller_rps"] * spread)
 
     def chunk() -> int:
         y = state[0]
         for _ in range(calls):
-            y = step_nd(y, delta_c, DT_ND, substeps=SUBSTEPS)
+            y = step_nd(y, delta_c, DT_ND, wind[0], wind[1], SUBSTEPS, **kw)
         state[0] = y
         return calls * n
     return chunk
@@ -112,19 +127,27 @@ def run(budget_s: float = 1.5) -> Dict:
     """Measure everything; return the JSON-ready result dictionary."""
     # warm-up: load or compile the kernels and scipy's machinery
     _baseline_chunk()()
-    _single_chunk()()
-    for n in BATCH_SIZES:
-        _batch_chunk(n)()
+    for disturbed in (False, True):
+        _single_chunk(disturbed)()
+        for n in BATCH_SIZES:
+            _batch_chunk(n, disturbed)()
     base = _rate(_baseline_chunk(), budget_s)
     single = _rate(_single_chunk(), budget_s)
+    single_d = _rate(_single_chunk(True), budget_s)
     result: Dict = {
         "baseline_steps_per_s": base,
         "single": {"steps_per_s": single, "ratio": single / base},
         "batched": {},
+        "disturbed": {"single": {"steps_per_s": single_d, "ratio": single_d / base,
+                                 "vs_calm": single_d / single}, "batched": {}},
     }
     for n in BATCH_SIZES:
         rate = _rate(_batch_chunk(n), budget_s)
+        rate_d = _rate(_batch_chunk(n, True), budget_s)
         result["batched"][str(n)] = {"ship_steps_per_s": rate, "ratio": rate / base}
+        result["disturbed"]["batched"][str(n)] = {"ship_steps_per_s": rate_d,
+                                                  "ratio": rate_d / base,
+                                                  "vs_calm": rate_d / rate}
     result["turn_error_L"] = turn_error_L()
     result["threads"] = {"batched_from_N": PARALLEL_MIN_SHIPS, "count": numba.get_num_threads()}
     return result
@@ -142,6 +165,14 @@ def _table(res: Dict) -> str:
     for n, r in res["batched"].items():
         lines.append(f"{'step_nd, batch N=' + n:<34}{r['ship_steps_per_s']:>16,.0f}"
                      f"{r['ratio']:>12.1f}")
+    dist = res["disturbed"]
+    lines.append("with disturbances (Blendermann wind, current, slow propeller):"
+                 f"{'':>1}{'x calm':>12}")
+    lines.append(f"{'step_nd, 1 ship':<34}{dist['single']['steps_per_s']:>16,.0f}"
+                 f"{dist['single']['vs_calm']:>12.2f}")
+    for n, r in dist["batched"].items():
+        lines.append(f"{'step_nd, batch N=' + n:<34}{r['ship_steps_per_s']:>16,.0f}"
+                     f"{r['vs_calm']:>12.2f}")
     lines.append(f"35 deg turn position error at t'={TURN_T_ND:g}: {res['turn_error_L']:.2e} L")
     return "\n".join(lines)
 
