@@ -9,6 +9,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ShipState.msg"
   "msg/RudderCommand.msg"
   "msg/Wind.msg"
+  "msg/Current.msg"
+  "msg/SeaState.msg"
   "msg/GuidanceStatus.msg"
   "msg/WaypointPath.msg"
   "srv/Reset.srv"

@@ -38,7 +38,8 @@ def wind_from_to_rad(from_rad: ArrayOrFloat) -> ArrayOrFloat:
     """Direction a wind blows TO from the direction it comes FROM (NED, rad), in [-pi, pi).
 
     The one "from" -> "to" conversion: messages and scenarios give the wind where it comes FROM
-    (meteorological), the model takes where the air moves TO.
+    (meteorological), the model takes where the air moves TO. Adding pi is its own inverse,
+    so the same function turns a "to" back into a "from".
     """
     if isinstance(from_rad, (float, int)):
         return ssa(from_rad + math.pi)

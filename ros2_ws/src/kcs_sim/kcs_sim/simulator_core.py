@@ -12,7 +12,10 @@ unit-tested on its own and shared with the in-process runs:
 - the model is stepped with :func:`kcs_sim.model.step_nd` (the one implementation).
 
 Units: the core keeps the prime-II state of :mod:`kcs_sim.model` (NED, lengths in L); the
-wind is given in SI (m/s, direction it comes FROM) and converted here.
+wind is given in SI (m/s, direction it comes FROM) and converted here. A sea state
+(:meth:`SimulatorCore.set_sea`: wind load model, gusts, current, propeller revolutions) takes
+precedence over the plain wind of :meth:`SimulatorCore.set_wind`; its gusts and tide are
+evaluated at the core's own step times by :class:`kcs_sim.sea.SeaSampler`, as in-process.
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ import numpy as np
 
 from kcs_sim import constants as c
 from kcs_sim.model import ModelDomainError, initial_state, step_nd, wind_from_to_rad
+from kcs_sim.sea import SeaSampler, SeaState
 
 TIMEOUT_POLICIES = ('hold', 'amidships')
 
@@ -67,6 +71,9 @@ class SimulatorCore:
     wind_speed_mps: float = 0.0
     wind_from_rad: float = 0.0
     wind_enabled: bool = True
+    current_speed_mps: float = 0.0
+    current_to_rad: float = 0.0
+    sea: Optional[SeaSampler] = None
     last_applied: StepRecord = field(
         default_factory=lambda: StepRecord(0.0, 'none', False))
     _latest: Dict[str, tuple] = field(default_factory=dict)   # source -> (rudder_rad, step)
@@ -97,6 +104,8 @@ class SimulatorCore:
         self._answered = None
         self._ever_answered = False
         self.last_applied = StepRecord(0.0, 'none', False)
+        if self.sea is not None:
+            self.sea.reset()
 
     def set_controller(self, name: str) -> None:
         """Obey ``name`` from now on; a pending answer of the old source no longer counts."""
@@ -114,6 +123,27 @@ class SimulatorCore:
         self.wind_speed_mps = float(speed_mps)
         self.wind_from_rad = float(from_rad)
         return True
+
+    def set_sea(self, sea: Optional[SeaState]) -> None:
+        """Apply ``sea`` (validated) from the next step on; None goes back to set_wind's wind.
+        A new sea restarts its gusts at the current time's realisation of its seed."""
+        self.sea = None if sea is None else SeaSampler(sea)
+
+    def _step_inputs(self) -> dict:
+        """Disturbance inputs of step_nd for the step starting now (and the SI record)."""
+        if self.sea is not None:
+            inputs = self.sea.inputs(self.time_s, self.dt_nd * c.TIME_SCALE_S)
+            if not self.wind_enabled:
+                inputs.update(wind_speed_nd=0.0, wind_model='paper')
+            self.wind_speed_mps = inputs['wind_speed_nd'] * c.U_DES_MPS
+            self.wind_from_rad = float(wind_from_to_rad(inputs['wind_to_rad']))
+            self.current_speed_mps = inputs['current_speed_nd'] * c.U_DES_MPS
+            self.current_to_rad = inputs['current_to_rad']
+            return inputs
+        if self.wind_enabled and self.wind_speed_mps > 0.0:
+            return {'wind_speed_nd': self.wind_speed_mps / c.U_DES_MPS,
+                    'wind_to_rad': wind_from_to_rad(self.wind_from_rad)}
+        return {'wind_speed_nd': 0.0, 'wind_to_rad': 0.0}
 
     # --- commands -------------------------------------------------------------------------
     def submit_command(self, source: str, rudder_rad: float, step: int) -> CommandVerdict:
@@ -172,14 +202,9 @@ class SimulatorCore:
         else:
             raise RuntimeError('advance() in lockstep before the active controller answered; '
                                'pass timed_out=True for a miss')
-        if self.wind_enabled and self.wind_speed_mps > 0.0:
-            wind_nd = self.wind_speed_mps / c.U_DES_MPS
-            wind_to = wind_from_to_rad(self.wind_from_rad)
-        else:
-            wind_nd, wind_to = 0.0, 0.0
         # May raise ModelDomainError: the node reports it and stops stepping.
         self.state_nd = step_nd(self.state_nd, record.rudder_command_rad, self.dt_nd,
-                                wind_nd, wind_to, self.substeps)
+                                substeps=self.substeps, **self._step_inputs())
         self.step_index += 1
         self.time_nd += self.dt_nd
         self.last_applied = record

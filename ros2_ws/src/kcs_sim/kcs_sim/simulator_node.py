@@ -3,7 +3,9 @@
 Publishes /clock (full-scale seconds), /kcs/state (kcs_interfaces/ShipState, NED, SI) and
 /kcs/odom (nav_msgs/Odometry, ENU, map -> base_link); takes /kcs/rudder_command
 (kcs_interfaces/RudderCommand) from any number of controllers, obeying the one that the
-`controller` parameter names (changeable at run time), and /kcs/wind (kcs_interfaces/Wind).
+`controller` parameter names (changeable at run time), /kcs/wind (kcs_interfaces/Wind) and
+/kcs/sea_state (kcs_interfaces/SeaState: wind load model, gusts, current, propeller; it takes
+precedence over /kcs/wind and is validated on receipt, a bad one refused with the field named).
 
 Modes:
 - lockstep: state k is published and advanced only when the active controller answered state k
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 
-from kcs_interfaces.msg import GuidanceStatus, RudderCommand, ShipState, Wind
+from kcs_interfaces.msg import GuidanceStatus, RudderCommand, SeaState, ShipState, Wind
 from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -32,6 +34,7 @@ from kcs_sim.model import ModelDomainError, initial_state
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 validate_runtime_change)
+from kcs_sim.sea import SeaStateError
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
@@ -102,6 +105,7 @@ class SimulatorNode(Node):
             if p['publish_odom'] else None
         self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
         self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
+        self.create_subscription(SeaState, m.TOPIC_SEA_STATE, self._on_sea_state, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
         if p['finished_topic']:
             self.create_subscription(GuidanceStatus, p['finished_topic'], self._on_status,
@@ -142,7 +146,8 @@ class SimulatorNode(Node):
             rudder_command_rad=core.last_applied.rudder_command_rad,
             controller=core.last_applied.source, rejected_commands=core.rejected_commands,
             command_timeouts=core.command_timeouts, wind_speed_mps=core.wind_speed_mps
-            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad))
+            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad,
+            current_speed_mps=core.current_speed_mps, current_to_rad=core.current_to_rad))
         if self.pub_odom is not None:
             self.pub_odom.publish(m.odometry_msg(core.state_nd, t))
         self._wait_start = time.monotonic()
@@ -232,7 +237,20 @@ class SimulatorNode(Node):
             self.get_logger().info(f"path finished at step {msg.step} "
                                    f"({self._p['finished_topic']}): no further steps")
 
+    def _on_sea_state(self, msg: SeaState) -> None:
+        try:
+            sea = m.sea_state_from_msg(msg)
+        except SeaStateError as exc:
+            self._warn_throttled('sea', f'rejected sea state: {exc}')
+            return
+        self.core.set_sea(sea)
+        self._wind_seen = True
+        self.get_logger().info(f"sea state '{sea.name or 'custom'}' applied from step "
+                               f'{self.core.step_index}')
+
     def _on_wind(self, msg: Wind) -> None:
+        if self.core.sea is not None:
+            return      # a sea state is applied; its wind samples on /kcs/wind are the record
         if self.core.set_wind(msg.speed_mps, msg.from_direction_rad):
             self._wind_seen = True
         else:
