@@ -211,7 +211,10 @@ def test_ssa_and_sat():
 def test_bench_cli_json(capsys):
     assert bench.main(["--json", "--budget-s", "0.05"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"baseline_steps_per_s", "single", "batched", "turn_error_L", "threads"}
+    assert set(out) == {"baseline_steps_per_s", "single", "batched", "turn_error_L", "threads",
+                        "disturbed"}
+    assert set(out["disturbed"]["batched"]) == {"64", "256", "1024"}
+    assert out["disturbed"]["single"]["vs_calm"] > 0.0
     assert set(out["single"]) == {"steps_per_s", "ratio"}
     assert set(out["batched"]) == {"64", "256", "1024"}
     assert all(set(v) == {"ship_steps_per_s", "ratio"} for v in out["batched"].values())

@@ -28,6 +28,8 @@ def test_the_table_holds_every_combination():
     ({"wind": {"speed_mps": "15"}}, "wind.speed_mps"),
     ({"wind": {"model": "isherwood"}}, "wind.model"),
     ({"wind": {"gust": {"model": "gauss_markov"}}}, "wind"),
+    ({"wind": {"speed_mps": 5.0, "from_deg": 90.0, "gust": {"model": "spectrum"}},
+      "propeller_rps": 3.5}, "propeller_rps"),
     ({"wind": {"gust": {"std_mps": float("inf")}}}, "wind.gust.std_mps"),
     ({"wind": {"gust": {"time_constant_s": 0.0}}}, "wind.gust.time_constant_s"),
     ({"current": {"speed_mps": 9.0}}, "current.speed_mps"),
@@ -38,9 +40,9 @@ def test_the_table_holds_every_combination():
 ])
 def test_bad_sea_states_are_refused_with_the_field_named(data, field):
     with pytest.raises(SeaStateError) as err:
-        parse_sea_state(data, "test.yaml", "sea.")
+        parse_sea_state(data, "test.yaml", "sea")
     assert err.value.field == "sea." + field
-    assert str(err.value).startswith("test.yaml: sea." + field)
+    assert str(err.value).startswith(f"test.yaml: field 'sea.{field}'")
 
 
 def test_unknown_name_lists_the_known_ones():

@@ -38,6 +38,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 
 from kcs_sim.angles import ssa
 from kcs_sim.config_io import ConfigError, quote, read_yaml_file, validate
+from kcs_sim.sea import SeaState, SeaStateError, parse_sea_state, sea_state
 from kcs_sim.share import share_file
 
 QUADRANT_DISTANCE_L = 10.0       #: paper Sec. 5.1: waypoints at (+-10 L, +-10 L)
@@ -217,6 +218,7 @@ class Scenario:
     description: str = ""
     source: str = "<memory>"
     path_generator: Optional[str] = None
+    sea: Optional[SeaState] = None      #: wind model, gusts, current, propeller (None: wind only)
     extra: Dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -245,8 +247,8 @@ class Scenario:
 
     @property
     def is_calm(self) -> bool:
-        """True when there is no wind."""
-        return self.wind_speed_mps == 0.0
+        """True when there is no wind (and no current, and the design speed)."""
+        return self.wind_speed_mps == 0.0 and (self.sea is None or self.sea.is_calm)
 
 
 class _Strict(BaseModel):
@@ -290,6 +292,8 @@ class _StartSection(_Strict):
 class _WindSection(_Strict):
     speed_mps: FiniteFloat
     from_deg: FiniteFloat
+    model: Optional[str] = None              # the sea-state fields, validated by kcs_sim.sea
+    gust: Optional[Dict[str, Any]] = None
 
     @field_validator("speed_mps")
     @classmethod
@@ -305,6 +309,33 @@ class _ScenarioFile(_Strict):
     path: Dict[str, Any]
     start: _StartSection
     wind: Optional[_WindSection] = None
+    current: Optional[Dict[str, Any]] = None
+    propeller_rps: Optional[Any] = None
+    sea_state: Optional[str] = None
+
+
+def _scenario_sea(src: str, spec: _ScenarioFile, raw: Dict[str, Any]) -> Optional[SeaState]:
+    """The scenario's sea (kcs_sim.sea): a named ``sea_state``, or the ``wind`` (with
+    ``model`` / ``gust``), ``current`` and ``propeller_rps`` sections; None for a plain wind."""
+    own = [k for k in ("current", "propeller_rps") if k in raw]
+    wind = raw.get("wind") or {}
+    if spec.sea_state is not None:
+        if own or "wind" in raw:
+            raise ScenarioError(src, "sea_state", "give either sea_state or wind / current / "
+                                                  "propeller_rps, not both")
+        try:
+            return sea_state(spec.sea_state)
+        except SeaStateError as exc:
+            raise ScenarioError(src, "sea_state", exc.problem) from None
+    if not own and "model" not in wind and "gust" not in wind:
+        return None
+    data = {k: raw[k] for k in own}
+    if "wind" in raw:
+        data["wind"] = dict(wind)
+    try:
+        return parse_sea_state(data, src)
+    except SeaStateError as exc:
+        raise ScenarioError(exc.source, exc.field, exc.problem) from None
 
 
 class _WaypointList(_Strict):
@@ -385,11 +416,15 @@ def scenario_from_dict(data: Any, source: str = "<dict>", default_name: str = "s
         raise ScenarioError(source, "path.waypoints_L" if gen is None else "path",
                             str(exc)) from None
     wind = spec.wind or _WindSection(speed_mps=0.0, from_deg=0.0)
+    sea = _scenario_sea(source, spec, data)
+    if sea is not None:
+        wind = sea.wind
     return Scenario(name=spec.name or default_name, waypoints_L=wp, start_x_L=st.x_L,
                     start_y_L=st.y_L, start_psi_rad=float(ssa(math.radians(st.psi_deg))),
                     start_u_nd=st.u_nd, wind_speed_mps=wind.speed_mps,
                     wind_from_deg=wind.from_deg, description=spec.description, source=source,
-                    path_generator=gen, extra={"generator_args": gen_kwargs})
+                    path_generator=gen, sea=sea,
+                    extra={"generator_args": gen_kwargs})
 
 
 def scenario_dirs() -> List[Path]:

@@ -27,7 +27,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from kcs_guidance.controllers import CONTROL_PERIOD_ND, Controller, PDILOSContro
 from kcs_guidance.metrics import REACH_TOLERANCE_L, compute_metrics
 from kcs_guidance.paths import Scenario, list_scenarios, load_scenario
 from kcs_sim.constants import TIME_SCALE_S, U_DES_MPS
+from kcs_sim.sea import SeaSampler, SeaState
 from kcs_sim.model import (DELTA, PSI, STATE_SIZE, X, Y, ModelDomainError, initial_state,
                            step_nd, wind_from_to_rad)
 
@@ -111,39 +112,32 @@ class EpisodeResult:
                 for k, v in out.items()}
 
 
-def default_max_time_nd(scenario: Scenario) -> float:
+def default_max_time_nd(scenario: Scenario, start_u_nd: Optional[float] = None) -> float:
     """Time budget [L/U_des]: twice the planned path length at the start speed, plus 30."""
-    return 2.0 * scenario.length_L / scenario.start_u_nd + 30.0
+    u = scenario.start_u_nd if start_u_nd is None else start_u_nd
+    return 2.0 * scenario.length_L / u + 30.0
 
 
-def run_closed_loop(scenario: Union[Scenario, str, os.PathLike], controller: Controller,
-                    dt_nd: float = CONTROL_PERIOD_ND, max_time_nd: Optional[float] = None,
-                    substeps: int = 3, reach_tolerance_L: float = REACH_TOLERANCE_L
-                    ) -> EpisodeResult:
-    """Run ``controller`` on ``scenario`` (object, name or file) and return the episode.
+def sea_inputs(scenario: Scenario, sea: Optional[SeaState] = None
+               ) -> Callable[[float, float], Dict[str, Any]]:
+    """``inputs(t_s, dt_s)``: the disturbance keywords of ``step_nd`` for a step, from ``sea``
+    (else the scenario's sea, else its plain wind), as the simulator core computes them."""
+    sea = scenario.sea if sea is None else sea
+    if sea is not None:
+        return SeaSampler(sea).inputs
+    wind = {"wind_speed_nd": scenario.wind_speed_mps / U_DES_MPS,
+            "wind_to_rad": float(wind_from_to_rad(math.radians(scenario.wind_from_deg)))}
+    return lambda _t_s, _dt_s: wind
 
-    ``dt_nd``: control period and model step [L/U_des]; ``max_time_nd``: time limit (default
-    ``default_max_time_nd``); ``substeps``: RK4 sub-steps per model step;
-    ``reach_tolerance_L``: passed to ``compute_metrics``.
-    """
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    if not (math.isfinite(dt_nd) and dt_nd > 0.0):
-        raise ValueError(f"dt_nd must be finite and > 0, got {dt_nd!r}")
-    t_max = default_max_time_nd(sc) if max_time_nd is None else float(max_time_nd)
-    if not (math.isfinite(t_max) and t_max > 0.0):
-        raise ValueError(f"max_time_nd must be finite and > 0, got {max_time_nd!r}")
-    n_max = int(math.ceil(t_max / dt_nd - 1e-9))
-    wind_nd = sc.wind_speed_mps / U_DES_MPS
-    wind_to = float(wind_from_to_rad(math.radians(sc.wind_from_deg)))
 
+def _step_loop(controller: Controller, state: np.ndarray, n_max: int, dt_nd: float,
+               substeps: int, inputs: Callable[[float, float], Dict[str, Any]]) -> tuple:
+    """The closed loop of :func:`run_closed_loop`: (states (k+1, 7), commands (k,), k,
+    termination, message)."""
     states = np.empty((n_max + 1, STATE_SIZE))
     cmds = np.empty(n_max)
-    state = initial_state(u_nd=sc.start_u_nd, x_L=sc.start_x_L, y_L=sc.start_y_L,
-                          psi_rad=sc.start_psi_rad)
     states[0] = state
-    t0 = time.perf_counter()
-    controller.reset(sc.waypoints_L, state.copy())
-    termination, message, k = MAX_TIME, "", 0
+    termination, message, k, t_nd = MAX_TIME, "", 0, 0.0
     while k < n_max:
         if controller.finished:
             termination = FINISHED
@@ -159,19 +153,50 @@ def run_closed_loop(scenario: Union[Scenario, str, os.PathLike], controller: Con
                        f"{getattr(controller, 'last_reason', '')}").rstrip(": ")
             break
         try:
-            state = step_nd(state, delta_c, dt_nd, wind_nd, wind_to, substeps)
+            state = step_nd(state, delta_c, dt_nd, substeps=substeps,
+                            **inputs(t_nd * TIME_SCALE_S, dt_nd * TIME_SCALE_S))
         except ModelDomainError as exc:
             termination, message = MODEL_DOMAIN_ERROR, str(exc)
             break
+        t_nd += dt_nd   # accumulated as the simulator core does (the same gust times)
         cmds[k] = delta_c
         k += 1
         states[k] = state
     else:
         if controller.finished:
             termination = FINISHED
+    return states[:k + 1], cmds[:k], k, termination, message
+
+
+def run_closed_loop(scenario: Union[Scenario, str, os.PathLike], controller: Controller,
+                    dt_nd: float = CONTROL_PERIOD_ND, max_time_nd: Optional[float] = None,
+                    substeps: int = 3, reach_tolerance_L: float = REACH_TOLERANCE_L,
+                    sea: Optional[SeaState] = None) -> EpisodeResult:
+    """Run ``controller`` on ``scenario`` (object, name or file) and return the episode.
+
+    ``dt_nd``: control period and model step [L/U_des]; ``max_time_nd``: time limit (default
+    ``default_max_time_nd``); ``substeps``: RK4 sub-steps per model step;
+    ``reach_tolerance_L``: passed to ``compute_metrics``; ``sea``: a sea state replacing the
+    scenario's (at other propeller revolutions the ship starts at their steady speed).
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if not (math.isfinite(dt_nd) and dt_nd > 0.0):
+        raise ValueError(f"dt_nd must be finite and > 0, got {dt_nd!r}")
+    the_sea = sc.sea if sea is None else sea
+    u0 = sc.start_u_nd if the_sea is None else the_sea.start_u_nd(sc.start_u_nd)
+    t_max = default_max_time_nd(sc, u0) if max_time_nd is None else float(max_time_nd)
+    if not (math.isfinite(t_max) and t_max > 0.0):
+        raise ValueError(f"max_time_nd must be finite and > 0, got {max_time_nd!r}")
+    n_max = int(math.ceil(t_max / dt_nd - 1e-9))
+
+    state = initial_state(u_nd=u0, x_L=sc.start_x_L, y_L=sc.start_y_L,
+                          psi_rad=sc.start_psi_rad)
+    t0 = time.perf_counter()
+    controller.reset(sc.waypoints_L, state.copy())
+    states, cmds, k, termination, message = _step_loop(controller, state, n_max, dt_nd,
+                                                       substeps, sea_inputs(sc, sea))
     wall = time.perf_counter() - t0
 
-    states, cmds = states[:k + 1], cmds[:k]
     time_nd = dt_nd * np.arange(k + 1)
     if k >= 1:
         metrics = compute_metrics(time_nd * TIME_SCALE_S, states[:, X], states[:, Y],
@@ -184,7 +209,8 @@ def run_closed_loop(scenario: Union[Scenario, str, os.PathLike], controller: Con
                          rudder_cmd_rad=cmds, termination=termination, metrics=metrics,
                          waypoints_L=np.array(sc.waypoints_L), start_xy_L=sc.start_xy_L,
                          wind_speed_mps=sc.wind_speed_mps, wind_from_deg=sc.wind_from_deg,
-                         message=message, wall_time_s=wall)
+                         message=message, wall_time_s=wall,
+                         extra={} if the_sea is None else {"sea_state": the_sea.name})
 
 
 # --------------------------------------------------------------------------------------------

@@ -23,11 +23,11 @@ import math
 from pathlib import Path
 from typing import Any, Dict, Literal, Mapping, Optional, Union
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from kcs_sim import constants as c
 from kcs_sim.angles import wind_from_to_rad
+from kcs_sim.config_io import ConfigError, read_yaml_file, validate
 from kcs_sim.model import PROP_RPS_MIN, steady_surge_nd
 from kcs_sim.wind import GUST_MODELS, WindModel
 
@@ -39,12 +39,8 @@ WIND_LOAD_MODELS = ("paper", "blendermann")
 _STRICT = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
-class SeaStateError(ValueError):
+class SeaStateError(ConfigError):
     """A sea state that cannot be used; the message names the source, field and problem."""
-
-    def __init__(self, source: str, field: str, problem: str) -> None:
-        super().__init__(f"{source}: {field}: {problem}")
-        self.source, self.field, self.problem = source, field, problem
 
 
 class GustSpec(BaseModel):
@@ -126,42 +122,30 @@ class SeaState(BaseModel):
         return scenario_u_nd if self.propeller_rps == c.PROP_REV_S else self.steady_u_nd
 
 
-def _problem(exc: ValidationError) -> tuple:
-    """(dotted field, problem) of the first pydantic error."""
-    err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
-    msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        msg = "unknown key"
-    return loc, f"{msg}, got {err.get('input')!r}" if err["type"] != "extra_forbidden" else msg
-
-
 def parse_sea_state(data: Any, source: str = "sea state", prefix: str = "") -> SeaState:
-    """A :class:`SeaState` from a mapping; SeaStateError naming ``prefix``+field on failure."""
-    if not isinstance(data, Mapping):
-        raise SeaStateError(source, prefix.rstrip(".") or "(top level)",
-                            f"must be a mapping, got {type(data).__name__}")
+    """A :class:`SeaState` from a mapping; SeaStateError naming ``prefix``.field on failure."""
     try:
-        return SeaState.model_validate(dict(data))
-    except ValidationError as exc:
-        field, problem = _problem(exc)
-        raise SeaStateError(source, prefix + field, problem) from None
+        return validate(SeaState, dict(data) if isinstance(data, Mapping) else data, source,
+                        prefix)
+    except ConfigError as exc:
+        raise SeaStateError(exc.source, exc.field, exc.problem) from None
 
 
 def load_sea_states(path: Union[str, Path] = SEA_STATES_FILE) -> Dict[str, SeaState]:
     """All named sea states of a YAML file ``{sea_states: {NAME: {...}}}``, validated."""
     src = str(path)
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SeaStateError(src, "(file)", f"cannot read: {exc}") from None
+        data = read_yaml_file(path)
+    except ConfigError as exc:
+        raise SeaStateError(exc.source, exc.field, exc.problem) from None
     if not isinstance(data, Mapping) or not isinstance(data.get("sea_states"), Mapping):
         raise SeaStateError(src, "sea_states", "must be a mapping of names to sea states")
     states = {}
     for name, body in data["sea_states"].items():
-        body = dict(body or {})
-        body.setdefault("name", str(name))
-        states[str(name)] = parse_sea_state(body, src, f"sea_states.{name}.")
+        body = dict(body or {}) if isinstance(body, Mapping) else body
+        if isinstance(body, dict):
+            body.setdefault("name", str(name))
+        states[str(name)] = parse_sea_state(body, src, f"sea_states.{name}")
     return states
 
 
