@@ -69,6 +69,8 @@ PARAMS = [
     ParamSpec('wind_enabled', True, 'Apply the wind received on /kcs/wind'),
     ParamSpec('require_wind', False, 'Lockstep: stay at step 0 until a wind message arrived '
               '(so that a wind run is windy from its first step)'),
+    ParamSpec('require_sea_state', False, 'Lockstep: stay at step 0 until a sea state arrived '
+              'on /kcs/sea_state (so that a run is in its sea from its first step)'),
     ParamSpec('wait_for_subscribers', 0, 'Stay at step 0 until /kcs/state has this many '
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
@@ -113,6 +115,7 @@ class SimulatorNode(Node):
 
         self._halted = False
         self._wind_seen = False
+        self._sea_seen = False
         self._gated = False
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
@@ -208,7 +211,8 @@ class SimulatorNode(Node):
             return True
         waiting_for = self._p['wait_for_subscribers']
         ready = (self.pub_state.get_subscription_count() >= waiting_for
-                 and (self._wind_seen or not self._p['require_wind']))
+                 and (self._wind_seen or not self._p['require_wind'])
+                 and (self._sea_seen or not self._p['require_sea_state']))
         if ready and waiting_for and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
             # active controller is there (it answered state 0), or the start is all misses.
@@ -244,7 +248,7 @@ class SimulatorNode(Node):
             self._warn_throttled('sea', f'rejected sea state: {exc}')
             return
         self.core.set_sea(sea)
-        self._wind_seen = True
+        self._wind_seen = self._sea_seen = True
         self.get_logger().info(f"sea state '{sea.name or 'custom'}' applied from step "
                                f'{self.core.step_index}')
 
