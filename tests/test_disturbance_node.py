@@ -39,7 +39,8 @@ class _Scripted:
 
 
 def _sea():
-    from kcs_sim.disturbance_node import PARAMS, sea_from_parameters
+    from kcs_sim.disturbance_node import PARAMS
+    from kcs_sim.sea import sea_from_parameters
 
     p = {spec.name: spec.default for spec in PARAMS}
     p.update(SEA_PARAMS)

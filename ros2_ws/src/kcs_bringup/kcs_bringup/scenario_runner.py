@@ -27,6 +27,7 @@ import yaml
 
 from kcs_guidance.paths import ScenarioError, load_scenario
 from kcs_sim import constants as c
+from kcs_sim.sea import parameters_of
 from kcs_bringup.processes import NodeProcess
 
 CONTROLLERS = ('pd', 'ddpg')
@@ -57,7 +58,11 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     nodes = [('kcs_recording', 'recorder', {'output': str(out)}),
              ('kcs_guidance', 'path', {'scenario': scenario.source
                                        if os.path.isfile(scenario.source) else scenario.name})]
-    if not scenario.is_calm:
+    if scenario.sea is not None:   # wind model, gusts, current, revolutions: the sea node
+        nodes.append(('kcs_sim', 'disturbance', parameters_of(scenario.sea)))
+        sim.update(require_wind=False, require_sea_state=True, initial_surge_mps=(
+            scenario.sea.start_u_nd(scenario.start_u_nd) * c.U_DES_MPS))
+    elif not scenario.is_calm:
         nodes.append(('kcs_sim', 'wind', {'speed_mps': float(scenario.wind_speed_mps),
                                           'from_direction_deg': float(scenario.wind_from_deg)}))
     agent = {} if agent_model is None else {'model': agent_model}
@@ -263,7 +268,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
                     log(f'  warning: the recorder did not confirm {topic} up to the end')
     finally:
         # Simulator first (no more states), then the controllers, the recorder last.
-        order = ['simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'path']
+        order = ['simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'disturbance', 'path']
         for name in order:
             if name in procs:
                 procs[name].stop()

@@ -24,8 +24,7 @@ from kcs_sim import messages as m
 from kcs_sim.angles import wind_from_to_rad
 from kcs_sim.node_utils import (QOS_LATCHED, ParamSpec, StartupError, declare_parameters,
                                 run_node, validate_runtime_change)
-from kcs_sim.sea import (WIND_LOAD_MODELS, SeaSampler, SeaStateError, parse_sea_state,
-                         sea_state)
+from kcs_sim.sea import WIND_LOAD_MODELS, SeaSampler, SeaStateError, sea_from_parameters
 from kcs_sim.wind import GUST_MODELS
 
 PARAMS = [
@@ -51,24 +50,6 @@ PARAMS = [
     ParamSpec('publish_period_s', 1.0, 'Simulation time between wind/current samples [s]',
               0.01, 3600.0, read_only=True),
 ]
-
-
-def sea_from_parameters(p: dict):
-    """The validated :class:`kcs_sim.sea.SeaState` of the node's parameter values."""
-    if p['sea_state']:
-        return sea_state(p['sea_state'])
-    gust = {'model': p['gust_model'], 'time_constant_s': p['gust_time_constant_s'],
-            'direction_std_deg': p['direction_std_deg'], 'seed': p['seed']}
-    if p['gust_std_mps'] >= 0.0:
-        gust['std_mps'] = p['gust_std_mps']
-    return parse_sea_state({
-        'wind': {'model': p['wind_model'], 'speed_mps': p['speed_mps'],
-                 'from_deg': p['from_direction_deg'], 'gust': gust},
-        'current': {'speed_mps': p['current_speed_mps'], 'to_deg': p['current_to_deg'],
-                    'tidal_amplitude_mps': p['tidal_amplitude_mps'],
-                    'tidal_period_s': p['tidal_period_s'],
-                    'tidal_phase_deg': p['tidal_phase_deg']},
-        'propeller_rps': p['propeller_rps']}, 'disturbance parameters')
 
 
 class DisturbanceNode(Node):

@@ -191,6 +191,36 @@ class SeaSampler:
                 "current_to_rad": self._to_rad, "propeller_rps": self.sea.propeller_rps}
 
 
+def sea_from_parameters(p: Mapping[str, Any]) -> SeaState:
+    """The validated :class:`SeaState` of the disturbance node's parameter values
+    (``sea_state`` a name, or empty for the wind / current / propeller values)."""
+    if p['sea_state']:
+        return sea_state(p['sea_state'])
+    gust = {'model': p['gust_model'], 'time_constant_s': p['gust_time_constant_s'],
+            'direction_std_deg': p['direction_std_deg'], 'seed': p['seed']}
+    if p['gust_std_mps'] >= 0.0:
+        gust['std_mps'] = p['gust_std_mps']
+    return parse_sea_state({
+        'wind': {'model': p['wind_model'], 'speed_mps': p['speed_mps'],
+                 'from_deg': p['from_direction_deg'], 'gust': gust},
+        'current': {'speed_mps': p['current_speed_mps'], 'to_deg': p['current_to_deg'],
+                    'tidal_amplitude_mps': p['tidal_amplitude_mps'],
+                    'tidal_period_s': p['tidal_period_s'],
+                    'tidal_phase_deg': p['tidal_phase_deg']},
+        'propeller_rps': p['propeller_rps']}, 'disturbance parameters')
+
+
+def parameters_of(sea: SeaState) -> Dict[str, Any]:
+    """The disturbance node's parameters that give ``sea`` (inverse of sea_from_parameters)."""
+    w, g, cur = sea.wind, sea.wind.gust, sea.current
+    return {'wind_model': w.model, 'speed_mps': w.speed_mps, 'from_direction_deg': w.from_deg,
+            'gust_model': g.model, 'gust_std_mps': -1.0 if g.std_mps is None else g.std_mps,
+            'gust_time_constant_s': g.time_constant_s, 'direction_std_deg': g.direction_std_deg,
+            'seed': g.seed, 'current_speed_mps': cur.speed_mps, 'current_to_deg': cur.to_deg,
+            'tidal_amplitude_mps': cur.tidal_amplitude_mps, 'tidal_period_s': cur.tidal_period_s,
+            'tidal_phase_deg': cur.tidal_phase_deg, 'propeller_rps': sea.propeller_rps}
+
+
 def to_dict(sea: SeaState) -> Dict[str, Any]:
     """A plain, YAML/JSON-ready mapping of ``sea`` (loads back with :func:`parse_sea_state`)."""
     return sea.model_dump()
