@@ -2,7 +2,8 @@
 
     python -m training.evaluate [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
         [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich]] [--write-metadata]
-        [--rich-policy PATH] [--test-paths 20]
+        [--rich-policy PATH] [--test-paths 20] [--sea-states NAME... | none]
+        [--sea-plot PNG]
 
 In-process (``kcs_guidance.runner.run_closed_loop``, metrics of ``kcs_guidance.metrics``):
 quadrant_1..quadrant_4 (single waypoints, calm), ellipse and eight, calm and wind (the wind
@@ -14,6 +15,10 @@ Beyond the paper's cases: ``test_paths``, every controller on ``--test-paths`` s
 multi-waypoint paths drawn like the validation paths but with another seed (held out from
 checkpoint selection and PD tuning). ``ddpg_rich`` (optional, ``--rich-policy FILE``) is a
 variant with a richer observation trained on multi-waypoint paths; none is shipped.
+
+``sea_states`` (issue 10, ``training.robustness``): every controller on the ellipse, the eight
+and the held-out test paths in every named sea state of ``kcs_sim/sea_states.yaml`` (or those
+of ``--sea-states``; ``none`` skips it); ``--sea-plot PNG`` draws the error against sea state.
 
 ``--write-metadata`` stores the figures in the policy's JSON (``evaluation``); the weights and
 their sha256 are untouched.
@@ -95,7 +100,8 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
 
 def evaluate(policy: Optional[str] = None, pd_tuned: Optional[str] = None,
              controllers: tuple[str, ...] = ("pd", "pd_tuned", "ddpg"), episodes: int = 200,
-             rich_policy: Optional[str] = None, test_paths: int = 20) -> dict[str, Any]:
+             rich_policy: Optional[str] = None, test_paths: int = 20,
+             sea_states: Optional[tuple[str, ...]] = None) -> dict[str, Any]:
     """The evaluation dict printed by ``--json``."""
     torch.set_num_threads(1)
     factories = make_factories(policy, pd_tuned, list(controllers), rich_policy)
@@ -136,6 +142,9 @@ def evaluate(policy: Optional[str] = None, pd_tuned: Optional[str] = None,
                 k: r[k] for k in ("n_completed", "rms_cte_L", "max_cte_L",
                                   "mean_abs_rudder_deg", "rudder_rate_rms_deg_s")}
     out["ratios"] = ratios(cases)
+    if sea_states != ("none",):
+        from training.robustness import robustness
+        out["sea_states"] = robustness(factories, scen if test_paths > 0 else [], sea_states)
     return out
 
 
@@ -190,6 +199,11 @@ def _table(result: dict) -> str:
                          f"{r['rudder_rate_rms_deg_s']:.3f} deg/s")
     for k, v in result.get("ratios", {}).items():
         lines.append(f"{k}: {v}")
+    if "sea_states" in result:
+        from training.robustness import table_text
+        for group in ("ellipse", "eight", "test_paths"):
+            if result["sea_states"]["n_test_paths"] or group != "test_paths":
+                lines += ["", f"sea states, {group}:", table_text(result["sea_states"], group)]
     return "\n".join(lines)
 
 
@@ -204,12 +218,16 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--rich-policy", default=None,
                     help="policy .json of the 'ddpg_rich' controller (none is shipped)")
     ap.add_argument("--test-paths", type=int, default=20)
+    ap.add_argument("--sea-states", nargs="+", default=None,
+                    help="sea states of kcs_sim/sea_states.yaml (default all; none = skip)")
+    ap.add_argument("--sea-plot", default=None, help="PNG of the error against sea state")
     ap.add_argument("--write-metadata", action="store_true",
                     help="store the figures in the policy's JSON metadata")
     args = ap.parse_args(argv)
     try:
         result = evaluate(args.policy, args.pd_tuned, tuple(args.controllers), args.episodes,
-                          args.rich_policy, args.test_paths)
+                          args.rich_policy, args.test_paths,
+                          None if args.sea_states is None else tuple(args.sea_states))
     except ValueError as exc:  # a bad option or file, named in the message
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2
@@ -223,6 +241,9 @@ def main(argv: Optional[list[str]] = None) -> int:
             "test_paths": result.get("test_paths"),
             "baselines": [c for c in result["cases"] if c["controller"] != "ddpg"]}
         meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    if args.sea_plot and "sea_states" in result:
+        from training.robustness import plot
+        plot(result["sea_states"], Path(args.sea_plot))
     print(json.dumps(result, indent=2) if args.json else _table(result))
     return 0
 
