@@ -38,6 +38,7 @@ from kcs_drl_agent.observation import OBSERVATION_NAMES, ObservationSpec, observ
 from kcs_guidance.waypoints import WaypointManager
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y, ModelDomainError, initial_state, step_nd
+from training.sea_env import ShipDisturbances, sea_config
 
 #: episode end reasons (info["reason"])
 RUNNING, GOAL, MISSED, TIME_LIMIT, MODEL_DOMAIN = "running", "goal", "missed", "time_limit", \
@@ -77,8 +78,12 @@ class EnvConfig:
     # r3 = -d / 4 with d the distance to the active waypoint (paper) or, "goal_along_path",
     # that plus the length of the path after it (no jump in r3 when a waypoint switches)
     distance_reward_to: str = "waypoint"
+    # disturbances (issue 10; not in the paper): None = off = calm water, the paper's MDP; else
+    # a mapping validated by training.sea_env.SeaConfig (fixed sea state or randomised ranges)
+    sea: Optional[dict] = None
 
     def __post_init__(self) -> None:
+        sea_config(self.sea)                 # validates the section (ConfigError names fields)
         self.observation_scale = tuple(float(s) for s in self.observation_scale)
         self.observation_names = tuple(self.observation_names)
         ObservationSpec(scale=self.observation_scale, names=self.observation_names)  # validates
@@ -148,6 +153,7 @@ class BatchedShipEnv:
         self.prev_action = np.zeros(self.n)
         self.episode_return = np.zeros(self.n)
         self.obs = np.zeros((self.n, self.spec.size), dtype=np.float32)
+        self.disturbances = ShipDisturbances(sea_config(cfg.sea), self.n, cfg.dt_nd)
         self.errors = [None] * self.n
         self.chi_e = np.zeros(self.n)
 
@@ -178,7 +184,8 @@ class BatchedShipEnv:
                 self.sample_goal().reshape(1, 2)
         else:
             path = np.asarray(goal_xy_L, float).reshape(-1, 2)
-        self.states[i] = initial_state(u_nd=c.start_u_nd, psi_rad=c.start_psi_rad)
+        u0 = self.disturbances.reset_ship(i) if self.disturbances.on else c.start_u_nd
+        self.states[i] = initial_state(u_nd=u0, psi_rad=c.start_psi_rad)
         self._set_path(i, path)
         self.steps[i] = 0
         self.prev_action[i] = 0.0
@@ -203,6 +210,8 @@ class BatchedShipEnv:
         """Step all ships; a ship leaving the model's domain keeps its state, flagged True."""
         c = self.cfg
         bad = np.zeros(self.n, dtype=bool)
+        if self.disturbances.on:
+            return self._advance_disturbed(delta_c, bad)
         try:
             self.states = step_nd(self.states, delta_c, c.dt_nd, c.wind_speed_nd, c.wind_to_rad,
                                   c.substeps)
@@ -211,6 +220,22 @@ class BatchedShipEnv:
                 try:
                     self.states[i] = step_nd(self.states[i], float(delta_c[i]), c.dt_nd,
                                              c.wind_speed_nd, c.wind_to_rad, c.substeps)
+                except ModelDomainError:
+                    bad[i] = True
+        return bad
+
+    def _advance_disturbed(self, delta_c: np.ndarray, bad: np.ndarray) -> np.ndarray:
+        """_advance in the sea of ``cfg.sea`` (training.sea_env); the same fallback."""
+        c = self.cfg
+        kw = self.disturbances.step_inputs()
+        try:
+            self.states = step_nd(self.states, delta_c, c.dt_nd, substeps=c.substeps, **kw)
+        except ModelDomainError:
+            for i in range(self.n):
+                try:
+                    self.states[i] = step_nd(self.states[i], float(delta_c[i]), c.dt_nd,
+                                             substeps=c.substeps,
+                                             **self.disturbances.ship_inputs(i, kw))
                 except ModelDomainError:
                     bad[i] = True
         return bad
