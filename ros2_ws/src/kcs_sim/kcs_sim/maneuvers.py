@@ -346,9 +346,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--plot", metavar="DIR", help="write the report figures (PNG) to DIR")
+    parser.add_argument("--wind-keeping", action="store_true",
+                        help="also the wind-keeping report (kcs_sim.wind_keeping): steady "
+                             "rudder and drift in a beam wind and a current (JSON key "
+                             "'wind_keeping'; without the flag the output is as before)")
     args = parser.parse_args(argv)
     summary, turns, zigs = run_all()
+    keeping = None
+    if args.wind_keeping:
+        from kcs_sim.wind_keeping import report, table
+        keeping = {m: report(m) for m in ("blendermann", "paper")}
+        if args.json:
+            summary = dict(summary, wind_keeping=keeping)
     print(json.dumps(summary) if args.json else _table(summary))
+    if keeping is not None and not args.json:
+        print("\n" + "\n\n".join(table(rows) for rows in keeping.values()))
     if args.plot:
         for path in plot(turns, zigs, args.plot):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
