@@ -42,6 +42,7 @@ from kcs_sim import constants as c
 from kcs_sim.angles import wind_from_to_rad  # noqa: F401  (re-exported: the one conversion)
 
 ArrayOrFloat = Union[float, np.ndarray]
+OptArray = Union[None, float, np.ndarray]   #: None: the default (no current, design revolutions)
 
 U, V, R, X, Y, PSI, DELTA = range(7)
 STATE_SIZE = 7
@@ -188,14 +189,20 @@ def _wind_blendermann(u_rw, v_rw):
     if v2 == 0.0:
         return 0.0, 0.0, 0.0
     vr = math.sqrt(v2)
-    s2c2 = 4.0 * u_rw * u_rw * v_rw * v_rw / (v2 * v2)          # sin^2(2 gamma_r)
+    sc = u_rw * v_rw / v2                                        # -sin(gamma_r) cos(gamma_r)
+    s2c2 = 4.0 * sc * sc                                         # sin^2(2 gamma_r)
     if u_rw >= 0.0:                                              # |gamma_r| <= 90 deg
-        cdf, den = _B_CDF_BOW, 1.0 - _B_DEN_BOW * s2c2
+        cdf, inv_den = _B_CDF_BOW, 1.0 / (1.0 - _B_DEN_BOW * s2c2)
     else:
-        cdf, den = _B_CDF_STERN, 1.0 - _B_DEN_STERN * s2c2
-    cx_v2 = -cdf * u_rw * vr / den                               # CX V_r^2
-    cy_v2 = -_B_CDT * v_rw * vr / den                            # CY V_r^2
-    cn_v2 = (_B_SL - 0.18 * (abs(math.atan2(-v_rw, u_rw)) - _HALF_PI)) * cy_v2
+        cdf, inv_den = _B_CDF_STERN, 1.0 / (1.0 - _B_DEN_STERN * s2c2)
+    cx_v2 = -cdf * u_rw * vr * inv_den                           # CX V_r^2
+    cy_v2 = -_B_CDT * v_rw * vr * inv_den                        # CY V_r^2
+    # |gamma_r| - pi/2 = -atan2(u_rw, |v_rw|) = -atan(u_rw / |v_rw|) for v_rw != 0 (faster)
+    if v_rw != 0.0:
+        arm = _B_SL + 0.18 * math.atan(u_rw / abs(v_rw))
+    else:
+        arm = _B_SL + (0.18 * _HALF_PI if u_rw > 0.0 else -0.18 * _HALF_PI)
+    cn_v2 = arm * cy_v2
     return _BX * cx_v2, _BY * cy_v2, _BN * cn_v2
 
 
@@ -251,8 +258,8 @@ def _sea_terms(model, vw, bw, vc, bc, nr):
     revolutions nr = n / n_design (J/u' ~ 1/n, X_P'/K_T ~ n^2, c_jet ~ n^2)."""
     wn = vw * math.cos(bw)
     we = vw * math.sin(bw)
-    cn = vc * math.cos(bc)
-    ce = vc * math.sin(bc)
+    cn = vc * math.cos(bc) if vc != 0.0 else 0.0
+    ce = vc * math.sin(bc) if vc != 0.0 else 0.0
     code = _NO_WIND if (model == _PAPER and not vw > 0.0) else model
     n2 = nr * nr
     return (code, wn - cn, we - ce, cn, ce, _J_PER_U / nr, _XP_PER_KT * n2, _C_JET * n2)
@@ -390,6 +397,16 @@ def _step_one(s, dc, vw, bw, vc, bc, nr, model, h, substeps, out):
     return code, comp
 
 
+@njit(**_JIT)
+def _step_one_paper(s, dc, vw, bw, h, substeps, out):
+    """_step_one with no current, the design revolutions and the paper wind (speed trick: the
+    call of today's paper runs passes four arguments fewer through numba's dispatcher)."""
+    code, comp, y = _rk4_ship((s[0], s[1], s[2], s[3], s[4], s[5], s[6]), dc, vw, bw, 0.0, 0.0,
+                              1.0, _PAPER, h, substeps)
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6] = y
+    return code, comp
+
+
 @njit(inline="always", **_JIT)
 def _at(a, i):
     """Element i of a per-ship input of length N, or its only element (shared by all ships)."""
@@ -454,7 +471,8 @@ def _wind_force_one(model, u_rw, v_rw):
 
 
 if _compiled_fingerprint() != _FINGERPRINT:  # a cached build holds other constants: rebuild
-    for _f in (_compiled_fingerprint, _rk4_ship, _step_one, _step_batch, _step_batch_parallel,
+    for _f in (_compiled_fingerprint, _rk4_ship, _step_one, _step_one_paper, _step_batch,
+               _step_batch_parallel,
                _deriv_batch, _wind_force_one):
         _f.recompile()
 
@@ -563,13 +581,17 @@ def _check_step(dt_nd: float, substeps: int) -> Tuple[float, int]:
 def _batch_inputs(n: int, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,
                   current_to_rad, propeller_rps) -> Tuple[np.ndarray, ...]:
     """The six per-ship input arrays (length 1 or n); revolutions as n / n_design."""
-    nr = propeller_rps if type(propeller_rps) is float and propeller_rps == c.PROP_REV_S \
-        else np.asarray(propeller_rps, dtype=np.float64) / c.PROP_REV_S
+    if propeller_rps is None:
+        nr = _SHARED_ONE
+    else:
+        nr = _param(np.asarray(propeller_rps, dtype=np.float64) / c.PROP_REV_S, n,
+                    "propeller_rps")
     return (_param(delta_c_rad, n, "delta_c_rad"), _param(wind_speed_nd, n, "wind_speed_nd"),
             _param(wind_to_rad, n, "wind_to_rad"),
+            _SHARED_ZERO if current_speed_nd is None else
             _param(current_speed_nd, n, "current_speed_nd"),
-            _param(current_to_rad, n, "current_to_rad"),
-            _SHARED_ONE if nr is propeller_rps else _param(nr, n, "propeller_rps"))
+            _SHARED_ZERO if current_to_rad is None else
+            _param(current_to_rad, n, "current_to_rad"), nr)
 
 
 def initial_state(u_nd: float = 1.0, x_L: float = 0.0, y_L: float = 0.0,
@@ -580,8 +602,8 @@ def initial_state(u_nd: float = 1.0, x_L: float = 0.0, y_L: float = 0.0,
 
 def derivative_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, wind_speed_nd: ArrayOrFloat = 0.0,
                   wind_to_rad: ArrayOrFloat = 0.0, *, wind_model: str = "paper",
-                  current_speed_nd: ArrayOrFloat = 0.0, current_to_rad: ArrayOrFloat = 0.0,
-                  propeller_rps: ArrayOrFloat = c.PROP_REV_S) -> np.ndarray:
+                  current_speed_nd: OptArray = None, current_to_rad: OptArray = None,
+                  propeller_rps: OptArray = None) -> np.ndarray:
     """Right-hand side d(state)/dt' of the sheet's MMG equations, for scipy's solve_ivp.
 
     ``state`` (7,) or (N, 7); ``delta_c_rad`` the rudder command (saturated at +-35 deg by the
@@ -604,15 +626,15 @@ def derivative_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, wind_speed_nd: A
 def step_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, dt_nd: float = 0.3,
             wind_speed_nd: ArrayOrFloat = 0.0, wind_to_rad: ArrayOrFloat = 0.0,
             substeps: int = 3, *, wind_model: str = "paper",
-            current_speed_nd: ArrayOrFloat = 0.0, current_to_rad: ArrayOrFloat = 0.0,
-            propeller_rps: ArrayOrFloat = c.PROP_REV_S) -> np.ndarray:
+            current_speed_nd: OptArray = None, current_to_rad: OptArray = None,
+            propeller_rps: OptArray = None) -> np.ndarray:
     """Advance the state by ``dt_nd`` (L / U_des units) with fixed-step RK4.
 
     ``substeps`` RK4 sub-steps of dt_nd / substeps (at most MAX_SUBSTEP_ND); the command
     ``delta_c_rad``, the wind (``wind_speed_nd`` = V_w / U_des, ``wind_to_rad`` = direction the
     air moves towards, NED; load model ``wind_model``), the current (``current_speed_nd`` =
-    V_c / U_des, ``current_to_rad`` = direction it flows to) and ``propeller_rps`` are held
-    over the step. ``state`` (7,) takes scalars; (N, 7) takes scalars or (N,) arrays. Returns a
+    V_c / U_des, ``current_to_rad`` = direction it flows to; None = 0) and ``propeller_rps``
+    (None = the design revolutions) are held over the step. ``state`` (7,) takes scalars; (N, 7) takes scalars or (N,) arrays. Returns a
     new array shaped like ``state``; the input is not modified. Raises ModelDomainError if a
     ship is (or would end) outside the model's domain, ValueError for bad inputs.
     """
@@ -620,24 +642,40 @@ def step_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, dt_nd: float = 0.3,
         h = dt_nd / substeps
     else:
         h, substeps = _check_step(dt_nd, substeps)
-    model = _PAPER if wind_model == "paper" else _model_code(wind_model)
     if type(state) is np.ndarray and state.shape == _SHAPE1 and state.dtype == _F64:
         # single ship: one compiled call, scalars straight through, one allocation
+        if (current_speed_nd is None and current_to_rad is None and propeller_rps is None
+                and wind_model == "paper"):
+            try:                                   # today's paper run: the short call
+                dc = float(delta_c_rad)
+                vw = float(wind_speed_nd)
+                bw = float(wind_to_rad)
+            except TypeError:
+                raise ValueError("a (7,) state takes scalar " + ", ".join(_INPUT_NAMES)) \
+                    from None
+            out = np.empty(STATE_SIZE)
+            code, comp = _step_one_paper(state, dc, vw, bw, h, substeps, out)
+            if code != _OK:
+                _raise(code, 0, comp, state, tuple(np.array((x,)) for x in (dc, vw, bw, 0.0,
+                                                                             0.0, 1.0)))
+            return out
+        model = WIND_MODELS.get(wind_model) if type(wind_model) is str else None
+        out = np.empty(STATE_SIZE)
         try:
-            dc = float(delta_c_rad)
-            vw = float(wind_speed_nd)
-            bw = float(wind_to_rad)
-            vc = float(current_speed_nd)
-            bc = float(current_to_rad)
-            nr = float(propeller_rps) / c.PROP_REV_S       # exactly 1.0 at the design n
+            code, comp = _step_one(
+                state, float(delta_c_rad), float(wind_speed_nd), float(wind_to_rad),
+                0.0 if current_speed_nd is None else float(current_speed_nd),
+                0.0 if current_to_rad is None else float(current_to_rad),
+                1.0 if propeller_rps is None else float(propeller_rps) / c.PROP_REV_S,
+                _model_code(wind_model) if model is None else model, h, substeps, out)
         except TypeError:
             raise ValueError("a (7,) state takes scalar " + ", ".join(_INPUT_NAMES)) from None
-        out = np.empty(STATE_SIZE)
-        code, comp = _step_one(state, dc, vw, bw, vc, bc, nr, model, h, substeps, out)
         if code != _OK:
-            _raise(code, 0, comp, state,
-                   tuple(np.array((x,)) for x in (dc, vw, bw, vc, bc, nr)))
+            _raise(code, 0, comp, state, tuple(np.array((float(x),)) for x in (
+                delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd or 0.0,
+                current_to_rad or 0.0, (propeller_rps or c.PROP_REV_S) / c.PROP_REV_S)))
         return out
+    model = _PAPER if wind_model == "paper" else _model_code(wind_model)
     s = _as_states(state)
     n = s.shape[0]
     params = _batch_inputs(n, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,
