@@ -12,7 +12,8 @@
   solve_ivp (DOP853, rtol=1e-10, atol=1e-12), in ship lengths.
 
 All timed runs are the 35 deg starboard turn (or rudders spread over +-35 deg for the batch),
-after a JIT warm-up; the baseline, the single ship and N = 64 run on one core, N >= 128
+after a JIT warm-up; the calm and the disturbed case of each size are timed in alternating
+windows (their ratio is robust to a change of load); the baseline, the single ship and N = 64 run on one core, N >= 128
 (``kcs_sim.model.PARALLEL_MIN_SHIPS``) on all cores (``threads`` in the output), each for a fixed wall-clock budget split in 5 windows of
 which the fastest counts (for every case alike, the baseline included).
 
@@ -60,6 +61,17 @@ def _rate(run_chunk: Callable[[], int], budget_s: float, windows: int = 5) -> fl
                 break
         best = max(best, done / elapsed)
     return best
+
+
+def _rate_pair(chunk_a: Callable[[], int], chunk_b: Callable[[], int], budget_s: float,
+               windows: int = 5) -> tuple:
+    """Best rates of two cases timed in alternating windows (a, b, a, b, ...), so that a load
+    change on a shared machine hits both alike; each case gets ``budget_s`` in all."""
+    best_a = best_b = 0.0
+    for _ in range(windows):
+        best_a = max(best_a, _rate(chunk_a, budget_s / windows, 1))
+        best_b = max(best_b, _rate(chunk_b, budget_s / windows, 1))
+    return best_a, best_b
 
 
 def _baseline_chunk() -> Callable[[], int]:
@@ -132,8 +144,7 @@ def run(budget_s: float = 1.5) -> Dict:
         for n in BATCH_SIZES:
             _batch_chunk(n, disturbed)()
     base = _rate(_baseline_chunk(), budget_s)
-    single = _rate(_single_chunk(), budget_s)
-    single_d = _rate(_single_chunk(True), budget_s)
+    single, single_d = _rate_pair(_single_chunk(), _single_chunk(True), budget_s)
     result: Dict = {
         "baseline_steps_per_s": base,
         "single": {"steps_per_s": single, "ratio": single / base},
@@ -142,8 +153,7 @@ def run(budget_s: float = 1.5) -> Dict:
                                  "vs_calm": single_d / single}, "batched": {}},
     }
     for n in BATCH_SIZES:
-        rate = _rate(_batch_chunk(n), budget_s)
-        rate_d = _rate(_batch_chunk(n, True), budget_s)
+        rate, rate_d = _rate_pair(_batch_chunk(n), _batch_chunk(n, True), budget_s)
         result["batched"][str(n)] = {"ship_steps_per_s": rate, "ratio": rate / base}
         result["disturbed"]["batched"][str(n)] = {"ship_steps_per_s": rate_d,
                                                   "ratio": rate_d / base,
