@@ -108,7 +108,7 @@ def plot(result: Dict[str, Any], out_png: Path) -> Path:
 def table_text(result: Dict[str, Any], group: str = "ellipse") -> str:
     """Markdown table: RMS / max cross-track error [L] per sea state (rows) and controller."""
     ctrls = list(result["controllers"])
-    lines = ["| sea state | " + " | ".join(f"{c} RMS / max [L], |rudder| [deg], done"
+    lines = ["| sea state | " + " | ".join(f"{c}: RMS / max [L], mean abs rudder [deg], done"
                                           for c in ctrls) + " |",
              "|---|" + "---|" * len(ctrls)]
     for n in result["sea_states"]:

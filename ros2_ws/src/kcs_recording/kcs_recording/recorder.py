@@ -56,10 +56,12 @@ KNOWN_TOPICS = {
     m.TOPIC_ODOM: 'nav_msgs/msg/Odometry',
     m.TOPIC_RUDDER: 'kcs_interfaces/msg/RudderCommand',
     m.TOPIC_WIND: 'kcs_interfaces/msg/Wind',
+    m.TOPIC_CURRENT: 'kcs_interfaces/msg/Current',
+    m.TOPIC_SEA_STATE: 'kcs_interfaces/msg/SeaState',
     m.TOPIC_PATH: 'kcs_interfaces/msg/WaypointPath',
     m.TOPIC_GUIDANCE: 'kcs_interfaces/msg/GuidanceStatus',
 }
-LATCHED_TOPICS = (m.TOPIC_PATH,)
+LATCHED_TOPICS = (m.TOPIC_PATH, m.TOPIC_SEA_STATE)
 #: Published TRANSIENT_LOCAL with a deep history (kcs_sim.node_utils.QOS_HISTORY): subscribed
 #: the same way, so that a recorder matched a moment late still gets the whole run.
 HISTORY_TOPICS = (m.TOPIC_STATE,) + m.STATUS_TOPICS
