@@ -77,3 +77,25 @@ def test_gusts_are_seeded_and_restart_on_reset():
     again = [a.inputs(5.6 * k, 5.6)["wind_speed_nd"] for k in range(20)]
     assert first == again
     assert len(set(first)) == 20                                   # it gusts
+
+
+def test_a_scenario_in_a_named_sea_runs_in_process_and_starts_the_sea_node():
+    from pathlib import Path
+
+    from kcs_bringup.scenario_runner import graph_nodes
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.paths import load_scenario
+    from kcs_guidance.runner import run_closed_loop
+
+    sc = load_scenario("ellipse_storm_slow")
+    assert sc.sea.name == "bft8_c05_slow" and not sc.is_calm
+    res = run_closed_loop(sc, PDILOSController())
+    assert res.termination == "finished"
+    assert res.states_nd[0, 0] == pytest.approx(sc.sea.steady_u_nd)
+    calm = run_closed_loop(sc, PDILOSController(), sea=sea_state("calm_slow"))
+    assert res.metrics["mean_abs_rudder_deg"] > calm.metrics["mean_abs_rudder_deg"]
+    nodes = {exe: params for _, exe, params in graph_nodes(sc, "pd", Path("/tmp/x"))}
+    assert nodes["disturbance"]["propeller_rps"] == 0.8 and "wind" not in nodes
+    assert nodes["simulator"]["require_sea_state"] is True
+    assert nodes["simulator"]["initial_surge_mps"] == pytest.approx(
+        sc.sea.steady_u_nd * c.U_DES_MPS)

@@ -634,9 +634,10 @@ def step_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, dt_nd: float = 0.3,
     ``delta_c_rad``, the wind (``wind_speed_nd`` = V_w / U_des, ``wind_to_rad`` = direction the
     air moves towards, NED; load model ``wind_model``), the current (``current_speed_nd`` =
     V_c / U_des, ``current_to_rad`` = direction it flows to; None = 0) and ``propeller_rps``
-    (None = the design revolutions) are held over the step. ``state`` (7,) takes scalars; (N, 7) takes scalars or (N,) arrays. Returns a
-    new array shaped like ``state``; the input is not modified. Raises ModelDomainError if a
-    ship is (or would end) outside the model's domain, ValueError for bad inputs.
+    (None = the design revolutions) are held over the step. ``state`` (7,) takes scalars; (N,
+    7) takes scalars or (N,) arrays. Returns a new array shaped like ``state``; the input is
+    not modified. Raises ModelDomainError if a ship is (or would end) outside the model's
+    domain, ValueError for bad inputs.
     """
     if type(substeps) is int and substeps > 0 and 0.0 < dt_nd <= MAX_SUBSTEP_ND * substeps:
         h = dt_nd / substeps
@@ -675,7 +676,16 @@ def step_nd(state: np.ndarray, delta_c_rad: ArrayOrFloat, dt_nd: float = 0.3,
                 delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd or 0.0,
                 current_to_rad or 0.0, (propeller_rps or c.PROP_REV_S) / c.PROP_REV_S)))
         return out
-    model = _PAPER if wind_model == "paper" else _model_code(wind_model)
+    return _step_batched(state, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,
+                         current_to_rad, propeller_rps,
+                         _PAPER if wind_model == "paper" else _model_code(wind_model), h,
+                         substeps)
+
+
+def _step_batched(state: np.ndarray, delta_c_rad, wind_speed_nd, wind_to_rad,
+                  current_speed_nd, current_to_rad, propeller_rps, model: int, h: float,
+                  substeps: int) -> np.ndarray:
+    """step_nd of an (N, 7) batch (one core below PARALLEL_MIN_SHIPS, all cores from it)."""
     s = _as_states(state)
     n = s.shape[0]
     params = _batch_inputs(n, delta_c_rad, wind_speed_nd, wind_to_rad, current_speed_nd,

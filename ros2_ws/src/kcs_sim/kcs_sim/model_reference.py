@@ -84,7 +84,8 @@ def derivative(state: np.ndarray, delta_c: float, wind_speed: float = 0.0,
     n_r = -(c.XR_ND + c.A_H * c.XH_ND) * f_n * math.cos(delta)
     # current and wind in the body frame; the ship's velocity over ground is through-water +
     # current; relative wind = over ground - wind
-    u_c, v_c = current_speed * math.cos(current_to - psi), current_speed * math.sin(current_to - psi)
+    u_c = current_speed * math.cos(current_to - psi)
+    v_c = current_speed * math.sin(current_to - psi)
     u_w, v_w = wind_speed * math.cos(wind_to - psi), wind_speed * math.sin(wind_to - psi)
     x_w = y_w = n_w = 0.0
     if wind_model == "blendermann" or wind_speed > 0.0:
