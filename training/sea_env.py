@@ -23,6 +23,7 @@ from typing import Annotated, Any, Dict, List, Literal, Optional
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from kcs_drl_agent.observation import Disturbance
 from kcs_sim import constants as c
 from kcs_sim.angles import wind_from_to_rad
 from kcs_sim.config_io import validate
@@ -98,6 +99,9 @@ class ShipDisturbances:
         self.t_s[i] = 0.0
         if self.samplers[i] is not None:
             self.samplers[i].reset()
+            inp = self.samplers[i].inputs(0.0, self.dt_s)     # t = 0: no gust drawn yet
+            self.wind_nd[i], self.wind_to[i] = inp["wind_speed_nd"], inp["wind_to_rad"]
+            self.cur_nd[i], self.cur_to[i] = inp["current_speed_nd"], inp["current_to_rad"]
         elif self.cfg.mode == "random":
             u = lambda r: float(self.rng.uniform(*r))          # noqa: E731
             self.wind_nd[i] = u(self.cfg.wind_speed_mps) / c.U_DES_MPS
@@ -120,6 +124,13 @@ class ShipDisturbances:
         return {"wind_speed_nd": self.wind_nd, "wind_to_rad": self.wind_to,
                 "wind_model": self.wind_model, "current_speed_nd": self.cur_nd,
                 "current_to_rad": self.cur_to, "propeller_rps": self.rps}
+
+    def disturbance(self, i: int) -> Disturbance:
+        """Ship i's wind and current of its last (or first) step, for the observation's onboard
+        components (``kcs_drl_agent.observation.Disturbance``)."""
+        return Disturbance(wind_speed_nd=float(self.wind_nd[i]), wind_to_rad=float(self.wind_to[i]),
+                           current_speed_nd=float(self.cur_nd[i]),
+                           current_to_rad=float(self.cur_to[i]))
 
     def ship_inputs(self, i: int, inputs: Dict[str, Any]) -> Dict[str, Any]:
         """Ship i's scalars of a batch's ``inputs`` (for the one-ship fallback step)."""
