@@ -108,8 +108,14 @@ def test_bad_start_parameters_exit_2_naming_the_field(node_process, params, fiel
 
 
 def _param_set(name: str, value: str):
-    return subprocess.run([roskit.ros2_command(), 'param', 'set', '/disturbance', name, value],
-                          capture_output=True, text=True, timeout=60)
+    """`ros2 param set /disturbance NAME VALUE`; a front-end that has not discovered the node
+    yet (a fresh DDS participant on a loaded machine) is asked again, up to five times."""
+    for _ in range(5):
+        res = subprocess.run([roskit.ros2_command(), 'param', 'set', '/disturbance', name,
+                              value], capture_output=True, text=True, timeout=60)
+        if 'Node not found' not in res.stderr:
+            break
+    return res
 
 
 def test_run_time_changes_are_validated_and_applied(node_process, ros_node):
