@@ -3,7 +3,9 @@
 Publishes /clock (full-scale seconds), /kcs/state (kcs_interfaces/ShipState, NED, SI) and
 /kcs/odom (nav_msgs/Odometry, ENU, map -> base_link); takes /kcs/rudder_command
 (kcs_interfaces/RudderCommand) from any number of controllers, obeying the one that the
-`controller` parameter names (changeable at run time), and /kcs/wind (kcs_interfaces/Wind).
+`controller` parameter names (changeable at run time), /kcs/wind (kcs_interfaces/Wind) and
+/kcs/sea_state (kcs_interfaces/SeaState: wind load model, gusts, current, propeller; it takes
+precedence over /kcs/wind and is validated on receipt, a bad one refused with the field named).
 
 Modes:
 - lockstep: state k is published and advanced only when the active controller answered state k
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 
-from kcs_interfaces.msg import GuidanceStatus, RudderCommand, ShipState, Wind
+from kcs_interfaces.msg import GuidanceStatus, RudderCommand, SeaState, ShipState, Wind
 from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -32,6 +34,7 @@ from kcs_sim.model import ModelDomainError, initial_state
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 validate_runtime_change)
+from kcs_sim.sea import SeaStateError
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 AT_PATH_END = ('hold', 'stop', 'continue')
@@ -67,6 +70,8 @@ PARAMS = [
     ParamSpec('wind_enabled', True, 'Apply the wind received on /kcs/wind'),
     ParamSpec('require_wind', False, 'Lockstep: stay at step 0 until a wind message arrived '
               '(so that a wind run is windy from its first step)'),
+    ParamSpec('require_sea_state', False, 'Lockstep: stay at step 0 until a sea state arrived '
+              'on /kcs/sea_state (so that a run is in its sea from its first step)'),
     ParamSpec('wait_for_subscribers', 0, 'Stay at step 0 until /kcs/state has this many '
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
@@ -106,6 +111,7 @@ class SimulatorNode(Node):
             if p['publish_odom'] else None
         self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
         self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
+        self.create_subscription(SeaState, m.TOPIC_SEA_STATE, self._on_sea_state, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
         for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
             self.create_subscription(GuidanceStatus, topic,
@@ -114,6 +120,7 @@ class SimulatorNode(Node):
 
         self._halted = False
         self._wind_seen = False
+        self._sea_seen = False
         self._gated = False
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
@@ -149,7 +156,8 @@ class SimulatorNode(Node):
             rudder_command_rad=core.last_applied.rudder_command_rad,
             controller=core.last_applied.source, rejected_commands=core.rejected_commands,
             command_timeouts=core.command_timeouts, wind_speed_mps=core.wind_speed_mps
-            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad))
+            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad,
+            current_speed_mps=core.current_speed_mps, current_to_rad=core.current_to_rad))
         if self.pub_odom is not None:
             self.pub_odom.publish(m.odometry_msg(core.state_nd, t))
         self._wait_start = time.monotonic()
@@ -213,7 +221,8 @@ class SimulatorNode(Node):
             return True
         waiting_for = self._p['wait_for_subscribers']
         ready = (self.pub_state.get_subscription_count() >= waiting_for
-                 and (self._wind_seen or not self._p['require_wind']))
+                 and (self._wind_seen or not self._p['require_wind'])
+                 and (self._sea_seen or not self._p['require_sea_state']))
         if ready and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
             # active controller is there (it answered state 0 of this start or reset), or the
@@ -256,7 +265,20 @@ class SimulatorNode(Node):
             # A moment for the last states to reach their reliable subscribers, then end.
             self.create_timer(1.0, lambda: self.context.try_shutdown())
 
+    def _on_sea_state(self, msg: SeaState) -> None:
+        try:
+            sea = m.sea_state_from_msg(msg)
+        except SeaStateError as exc:
+            self._warn_throttled('sea', f'rejected sea state: {exc}')
+            return
+        self.core.set_sea(sea)
+        self._wind_seen = self._sea_seen = True
+        self.get_logger().info(f"sea state '{sea.name or 'custom'}' applied from step "
+                               f'{self.core.step_index}')
+
     def _on_wind(self, msg: Wind) -> None:
+        if self.core.sea is not None:
+            return      # a sea state is applied; its wind samples on /kcs/wind are the record
         if self.core.set_wind(msg.speed_mps, msg.from_direction_rad):
             self._wind_seen = True
         else:
