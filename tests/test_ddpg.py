@@ -7,6 +7,7 @@ import torch
 from training.config import ConfigError, config_from_dict, load_config
 from training.ddpg import DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer
 from training.train import REPO_ROOT, Trainer
+from kcs_drl_agent.policy import Actor, Critic
 
 
 def _tiny(total=480, seed=0, **over):
@@ -23,9 +24,9 @@ def _tiny(total=480, seed=0, **over):
     return cfg
 
 
-def _weights(trainer):
-    return torch.cat([p.detach().flatten() for p in trainer.learner.actor.parameters()]
-                     + [p.detach().flatten() for p in trainer.learner.critic.parameters()])
+def _weights(trainer, k=0):
+    """Seed k's weights, targets and Adam moments."""
+    return trainer.learner.seed_state(k)
 
 
 def test_defaults_are_the_papers_table_1():
@@ -74,23 +75,75 @@ def test_one_gradient_step_lowers_the_critic_loss_on_a_fixed_batch():
     torch.manual_seed(0)
     lrn = DDPGLearner(4, DDPGConfig(), seed=0)
     g = torch.Generator().manual_seed(1)
-    obs = torch.randn(32, 4, generator=g)
-    batch = (obs, torch.rand(32, 1, generator=g) * 2 - 1, obs[:, :1] * 3.0,
-             torch.randn(32, 4, generator=g), torch.zeros(32, 1))
+    obs = torch.randn(1, 32, 4, generator=g)
+    batch = (obs, torch.rand(1, 32, 1, generator=g) * 2 - 1, obs[..., :1] * 3.0,
+             torch.randn(1, 32, 4, generator=g), torch.zeros(1, 32, 1))
     before = lrn.critic_loss(batch).item()
     lrn.gradient_step(batch)
     after = lrn.critic_loss(batch).item()
     assert after < before
 
 
+def test_explicit_backward_matches_autograd():
+    """The stacked core's hand-written gradients equal autograd's on the same losses."""
+    cfg = DDPGConfig(actor_preact_penalty=0.01)
+    lrn = DDPGLearner(4, cfg, seeds=[0, 1])
+    g = torch.Generator().manual_seed(2)
+    obs = torch.randn(2, 32, 4, generator=g)
+    batch = (obs, torch.rand(2, 32, 1, generator=g) * 2 - 1, torch.randn(2, 32, 1, generator=g),
+             torch.randn(2, 32, 4, generator=g), (torch.rand(2, 32, 1, generator=g) > 0.8).float())
+    closs, aloss, td, pre, a_pi, q_pi, ac, cc = lrn._losses(batch)
+    lrn._backward(td, pre, a_pi, ac, cc)
+    for k in range(2):
+        actor = lrn.actor_module(k)
+        critic = Critic(4)
+        lrn.critic_net.to_linear(lrn._pc, k, critic.net)
+        o, a, r, no, t = (x[k] for x in batch)
+        with torch.no_grad():
+            tgt_a = Actor(4)
+            tgt_c = Critic(4)
+            lrn.actor_net.to_linear(lrn._ta, k, tgt_a.net)
+            lrn.critic_net.to_linear(lrn._tc, k, tgt_c.net)
+            y = r + cfg.gamma * (1 - t) * tgt_c(no, tgt_a(no))
+        cl = (critic(o, a) - y).pow(2).mean()
+        p = actor.forward_preact(o)
+        al = -critic(o, torch.tanh(p)).mean() + 0.01 * p.pow(2).mean()
+        gc = torch.autograd.grad(cl, list(critic.parameters()))
+        ga = torch.autograd.grad(al, list(actor.parameters()))
+        ours_c = [lrn._gc[0][k].t(), lrn._gc[1][k, 0], lrn._gc[2][k].t(), lrn._gc[3][k, 0],
+                  lrn._gc[4][k].t(), lrn._gc[5][k, 0]]
+        ours_a = [lrn._ga[0][k].t(), lrn._ga[1][k, 0], lrn._ga[2][k].t(), lrn._ga[3][k, 0],
+                  lrn._ga[4][k].t(), lrn._ga[5][k, 0]]
+        for x, y_ in zip(ours_c + ours_a, list(gc) + list(ga)):
+            torch.testing.assert_close(x, y_, rtol=1e-4, atol=1e-6)
+        assert closs[k].item() == pytest.approx(cl.item(), rel=1e-5)
+        assert aloss[k].item() == pytest.approx(al.item(), rel=1e-5)
+
+
+def test_ensemble_seed_equals_the_seed_trained_alone(tmp_path):
+    """K seeds on stacked networks: seed k's weights, targets and Adam moments are those of
+    seed k trained alone, bit for bit, and each seed writes its own run folder."""
+    ens = Trainer(_tiny(), tmp_path / "ens", progress=False, seeds=[3, 5, 4])
+    ens.run()
+    for k, seed in enumerate([3, 5, 4]):
+        alone = Trainer(_tiny(seed=seed), tmp_path / f"alone{seed}", progress=False)
+        alone.run()
+        assert torch.equal(_weights(ens, k), _weights(alone))
+        assert [r["critic_loss"] for r in ens.runs[k].rows] == \
+            [r["critic_loss"] for r in alone.rows]
+        assert (tmp_path / "ens" / f"ddpg_paper_s{seed}" / "policy_final.safetensors").read_bytes() \
+            == (tmp_path / f"alone{seed}" / "policy_final.safetensors").read_bytes()
+
+
 def test_nan_loss_stops_with_a_clear_error():
     lrn = DDPGLearner(4, DDPGConfig(), seed=0)
-    obs = torch.randn(32, 4)
-    bad = (obs, torch.zeros(32, 1), torch.full((32, 1), float("nan")), obs, torch.zeros(32, 1))
-    before = [p.detach().clone() for p in lrn.critic.parameters()]
+    obs = torch.randn(1, 32, 4)
+    bad = (obs, torch.zeros(1, 32, 1), torch.full((1, 32, 1), float("nan")), obs,
+           torch.zeros(1, 32, 1))
+    before = lrn.params.flat.clone()
     with pytest.raises(NonFiniteLossError, match="non-finite loss at gradient step 0"):
         lrn.gradient_step(bad)
-    assert all(torch.equal(a, b) for a, b in zip(before, lrn.critic.parameters()))
+    assert torch.equal(before, lrn.params.flat)
 
 
 def test_nan_in_training_stops_the_run(tmp_path, monkeypatch):
@@ -115,7 +168,7 @@ def test_replay_buffer_is_fifo():
         buf.add(torch.full((1, 2), float(k)), torch.zeros(1, 1), torch.full((1,), float(k)),
                 torch.zeros(1, 2), torch.zeros(1))
     assert buf.size == 5
-    assert sorted(buf.reward[:, 0].tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]
+    assert sorted(buf.reward[0, :, 0].tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]
 
 
 def test_config_refuses_unknown_keys(tmp_path):

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional, Sequence
 
 import torch
-import torch.nn.functional as F
 
 from kcs_drl_agent.policy import Actor, Critic
+from training.stacked import FlatAdam, ParamStore, StackedMLP, clip_grad_norm_per_seed
 
 
 @dataclass
@@ -73,51 +73,61 @@ class DDPGConfig:
 
 
 class ReplayBuffer:
-    """FIFO replay of (obs, action, reward, next_obs, terminated) as preallocated tensors.
+    """FIFO replay of (obs, action, reward, next_obs, terminated), K seeds side by side.
 
-    ``terminated`` is 1 only for true terminal states (goal reached, waypoint missed); a
-    time-limit truncation is stored with terminated = 0 and its real next observation, so the
-    target bootstraps through it.
+    One preallocated tensor ``data`` (K, capacity, 2 obs_size + 3), each row
+    [obs, action, reward, next_obs, terminated]; seed k's buffer is ``data[k]`` (its own FIFO,
+    all K filled in step). ``terminated`` is 1 only for true terminal states (goal reached,
+    waypoint missed); a time-limit truncation is stored with terminated = 0 and its real next
+    observation, so the target bootstraps through it.
     """
 
-    def __init__(self, capacity: int, obs_size: int):
+    def __init__(self, capacity: int, obs_size: int, k: int = 1):
         self.capacity = int(capacity)
-        self.obs = torch.zeros(self.capacity, obs_size)
-        self.next_obs = torch.zeros(self.capacity, obs_size)
-        self.action = torch.zeros(self.capacity, 1)
-        self.reward = torch.zeros(self.capacity, 1)
-        self.terminated = torch.zeros(self.capacity, 1)
+        self.obs_size = o = int(obs_size)
+        self.k = int(k)
+        self.data = torch.zeros(self.k, self.capacity, 2 * o + 3)
+        self.obs = self.data[..., :o]
+        self.action = self.data[..., o:o + 1]
+        self.reward = self.data[..., o + 1:o + 2]
+        self.next_obs = self.data[..., o + 2:2 * o + 2]
+        self.terminated = self.data[..., 2 * o + 2:]
         self.pos = 0
         self.size = 0
+        self._offsets = (torch.arange(self.k) * self.capacity).view(-1, 1)
 
     def add(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
             next_obs: torch.Tensor, terminated: torch.Tensor) -> None:
-        """Append a batch of n transitions (first dimension n), overwriting the oldest."""
-        n = obs.shape[0]
-        idx = (torch.arange(n) + self.pos) % self.capacity
-        self.obs[idx] = obs
-        self.action[idx] = action.reshape(n, 1)
-        self.reward[idx] = reward.reshape(n, 1)
-        self.next_obs[idx] = next_obs
-        self.terminated[idx] = terminated.reshape(n, 1).to(self.terminated.dtype)
+        """Append K n transitions (first dimension K n, seed-major), overwriting the oldest."""
+        n = obs.shape[0] // self.k
+        row = torch.cat([obs.reshape(self.k, n, -1), action.reshape(self.k, n, 1),
+                         reward.reshape(self.k, n, 1).to(self.data.dtype),
+                         next_obs.reshape(self.k, n, -1),
+                         terminated.reshape(self.k, n, 1).to(self.data.dtype)], dim=2)
+        if self.pos + n <= self.capacity:
+            self.data[:, self.pos:self.pos + n] = row
+        else:
+            self.data[:, (torch.arange(n) + self.pos) % self.capacity] = row
         self.pos = int((self.pos + n) % self.capacity)
         self.size = int(min(self.size + n, self.capacity))
 
-    def sample(self, batch_size: int, generator: torch.Generator):
-        idx = torch.randint(0, self.size, (batch_size,), generator=generator)
-        return (self.obs[idx], self.action[idx], self.reward[idx], self.next_obs[idx],
-                self.terminated[idx])
+    def sample(self, batch_size: int, generators: Sequence[torch.Generator]):
+        """(obs, action, reward, next_obs, terminated), each (K, batch, .); seed k's rows drawn
+        uniformly from its own buffer with its own generator."""
+        idx = torch.stack([torch.randint(0, self.size, (batch_size,), generator=g)
+                           for g in generators])
+        d = self.data.view(-1, self.data.shape[2]).index_select(
+            0, (idx + self._offsets).view(-1)).view(self.k, batch_size, -1)
+        o = self.obs_size
+        return d[..., :o], d[..., o:o + 1], d[..., o + 1:o + 2], d[..., o + 2:2 * o + 2], \
+            d[..., 2 * o + 2:]
 
     def state_dict(self) -> dict[str, Any]:
-        n = self.size
-        return {"obs": self.obs[:n].clone(), "next_obs": self.next_obs[:n].clone(),
-                "action": self.action[:n].clone(), "reward": self.reward[:n].clone(),
-                "terminated": self.terminated[:n].clone(), "pos": self.pos, "size": self.size}
+        return {"data": self.data[:, :self.size].clone(), "pos": self.pos, "size": self.size}
 
     def load_state_dict(self, sd: dict[str, Any]) -> None:
         n = int(sd["size"])
-        for key in ("obs", "next_obs", "action", "reward", "terminated"):
-            getattr(self, key)[:n] = sd[key]
+        self.data[:, :n] = sd["data"]
         self.pos, self.size = int(sd["pos"]), n
 
 
@@ -129,91 +139,165 @@ _STAT_NAMES = ("critic_loss", "actor_loss", "q_mean", "actor_preact_abs", "actor
 
 
 class DDPGLearner:
-    """Actor-critic with target networks; all randomness from ``generator``.
+    """K independent DDPG learners (one per seed) on stacked networks; K = 1 is one seed.
 
-    One gradient step = critic TD loss and actor loss -Q(s, mu(s)) (+ optional penalty on the
-    actor's pre-tanh output) computed on the same batch, each backpropagated into its own
-    network only, then one fused Adam step over both networks and one soft target update.
-    (The actor's loss therefore sees the critic of before this step's critic update; SB3 and
-    CleanRL apply the two updates one after the other. The fused form halves the Python
-    overhead; it is the same algorithm up to that one-step lag.)
+    Seed k has its own actor, critic, targets, Adam moments, replay buffer and generator
+    (exploration noise and batch sampling), initialised exactly as a lone learner of seed
+    ``seeds[k]`` (``torch.manual_seed(seed)`` then ``Actor``/``Critic`` construction), so
+    seed k of an ensemble trains as that seed alone would (tests/test_ddpg.py checks it).
+
+    One gradient step, per seed: critic TD loss and actor loss -Q(s, mu(s)) (+ optional
+    penalty on the actor's pre-tanh output) on the same batch, each back-propagated into its
+    own network only (one critic pass over [(s, a); (s, mu(s))]), then one Adam step over all
+    parameters and one soft target update. (The actor's loss therefore sees the critic of
+    before this step's critic update; SB3 and CleanRL apply the two updates one after the
+    other. The fused form halves the work; it is the same algorithm up to that one-step lag.)
     """
 
-    def __init__(self, obs_size: int, cfg: DDPGConfig, seed: int):
+    def __init__(self, obs_size: int, cfg: DDPGConfig, seed: int = 0,
+                 seeds: Optional[Sequence[int]] = None):
         self.cfg = cfg
-        self.obs_size = int(obs_size)
-        torch.manual_seed(seed)
-        self.actor = Actor(obs_size, cfg.actor_hidden, cfg.activation, cfg.action_scale_rad)
-        self.critic = Critic(obs_size, cfg.critic_hidden, cfg.activation)
-        self.actor_target = Actor(obs_size, cfg.actor_hidden, cfg.activation,
-                                  cfg.action_scale_rad)
-        self.critic_target = Critic(obs_size, cfg.critic_hidden, cfg.activation)
-        self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic_target.load_state_dict(self.critic.state_dict())
-        for p in list(self.actor_target.parameters()) + list(self.critic_target.parameters()):
-            p.requires_grad_(False)
-        self._actor_params = list(self.actor.parameters())
-        self._critic_params = list(self.critic.parameters())
-        self._params = self._actor_params + self._critic_params
-        self._target_params = (list(self.actor_target.parameters())
-                               + list(self.critic_target.parameters()))
-        self.optimizer = torch.optim.Adam(self._params, lr=cfg.learning_rate, fused=True)
-        self.generator = torch.Generator().manual_seed(seed)
-        self.buffer = ReplayBuffer(cfg.buffer_size, obs_size)
+        self.obs_size = o = int(obs_size)
+        self.seeds = [int(seed)] if seeds is None else [int(s) for s in seeds]
+        self.k = k = len(self.seeds)
+        self.actor_net = StackedMLP("actor", (o, *cfg.actor_hidden, 1), k, cfg.activation)
+        self.critic_net = StackedMLP("critic", (o + 1, *cfg.critic_hidden, 1), k,
+                                     cfg.activation)
+        self.params = ParamStore({**self.actor_net.shapes(), **self.critic_net.shapes()})
+        self.grads = self.params.like()
+        self.target = self.params.like()
+        self._bind()
+        for i, s in enumerate(self.seeds):
+            torch.manual_seed(s)
+            actor, critic = self._modules()
+            self.actor_net.load_linear(self._pa, i, actor.net)
+            self.critic_net.load_linear(self._pc, i, critic.net)
+        self.target.flat.copy_(self.params.flat)
+        self.optimizer = FlatAdam(self.params.flat, self.grads.flat, cfg.learning_rate)
+        self.generators = [torch.Generator().manual_seed(s) for s in self.seeds]
+        self.buffer = ReplayBuffer(cfg.buffer_size, o, k)
         self.gradient_steps_done = 0
-        self._acc = torch.zeros(len(_STAT_NAMES))
+        self._acc = torch.zeros(k, len(_STAT_NAMES))
         self._acc_count = 0
+        self._dq_actor = torch.full((k, cfg.batch_size, 1), -1.0 / cfg.batch_size)
+
+    def _modules(self) -> tuple[Actor, Critic]:
+        c = self.cfg
+        return (Actor(self.obs_size, c.actor_hidden, c.activation, c.action_scale_rad),
+                Critic(self.obs_size, c.critic_hidden, c.activation))
+
+    def _bind(self) -> None:
+        self._pa = self.actor_net.bind(self.params)
+        self._pc = self.critic_net.bind(self.params)
+        self._ga = self.actor_net.bind(self.grads)
+        self._gc = self.critic_net.bind(self.grads)
+        self._ta = self.actor_net.bind(self.target)
+        self._tc = self.critic_net.bind(self.target)
+
+    def actor_module(self, k: int = 0) -> Actor:
+        """Seed k's actor as a :class:`kcs_drl_agent.policy.Actor` (a copy, for inference)."""
+        actor = Actor(self.obs_size, self.cfg.actor_hidden, self.cfg.activation,
+                      self.cfg.action_scale_rad)
+        self.actor_net.to_linear(self._pa, k, actor.net)
+        return actor
+
+    def seed_state(self, k: int) -> torch.Tensor:
+        """Seed k's online and target weights and Adam moments, one flat vector (tests)."""
+        flats = (self.params.flat, self.target.flat, self.optimizer.exp_avg,
+                 self.optimizer.exp_avg_sq)
+        return torch.cat([v[k].flatten() for f in flats
+                          for v in self.params.views_of(f).values()])
+
+    @property
+    def actor(self) -> Actor:
+        """Seed 0's actor (a copy); see :meth:`actor_module`."""
+        return self.actor_module(0)
 
     # -- acting ---------------------------------------------------------------------------
     @torch.no_grad()
     def act(self, obs: torch.Tensor, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        """Normalised actions (B, 1) with optional Gaussian noise, and the pre-tanh output."""
-        pre = self.actor.forward_preact(obs)
+        """Normalised actions (K n, 1) for observations (K n, obs_size) (seed-major) with
+        optional Gaussian noise, and the pre-tanh output."""
+        c = self.cfg
+        x = obs.reshape(self.k, -1, self.obs_size)
+        pre, _ = self.actor_net.forward(self._pa, x)
         a = torch.tanh(pre)
-        if explore and self.cfg.noise_sigma_rad > 0:
-            noise = torch.randn(a.shape, generator=self.generator)
-            a = a + (self.cfg.noise_mu_rad / self.cfg.action_scale_rad
-                     + self.cfg.noise_sigma_action * noise)
+        if explore and c.noise_sigma_rad > 0:
+            noise = torch.stack([torch.randn(a.shape[1:], generator=g) for g in self.generators])
+            a = a + (c.noise_mu_rad / c.action_scale_rad + c.noise_sigma_action * noise)
             a = a.clamp_(-1.0, 1.0)
-        return a, pre
+        return a.reshape(-1, 1), pre.reshape(-1, 1)
 
     # -- learning -------------------------------------------------------------------------
-    def critic_loss(self, batch) -> torch.Tensor:
-        """Mean squared TD error on a batch; target r + gamma (1 - terminated) Q'(s', mu'(s'))."""
-        obs, act, rew, nobs, term = batch
-        with torch.no_grad():
-            q_next = self.critic_target(nobs, self.actor_target(nobs))
-            target = rew + self.cfg.gamma * (1.0 - term) * q_next
-        return F.mse_loss(self.critic(obs, act), target)
+    def td_target(self, rew: torch.Tensor, nobs: torch.Tensor, term: torch.Tensor
+                  ) -> torch.Tensor:
+        """r + gamma (1 - terminated) Q'(s', mu'(s')), (K, B, 1)."""
+        a_next = torch.tanh(self.actor_net.forward(self._ta, nobs)[0])
+        q_next = self.critic_net.forward(self._tc, torch.cat([nobs, a_next], dim=2))[0]
+        return rew + self.cfg.gamma * (1.0 - term) * q_next
 
+    def critic_loss(self, batch) -> torch.Tensor:
+        """Mean squared TD error per seed (K,) on a batch of (K, B, .) tensors."""
+        obs, act, rew, nobs, term = batch
+        q = self.critic_net.forward(self._pc, torch.cat([obs, act], dim=2))[0]
+        return (q - self.td_target(rew, nobs, term)).square().mean(dim=1).view(-1)
+
+    def _losses(self, batch):
+        """Forward passes and losses; everything the backward pass needs."""
+        cfg = self.cfg
+        obs, act, rew, nobs, term = batch
+        b = obs.shape[1]
+        y = self.td_target(rew, nobs, term)
+        pre, a_cache = self.actor_net.forward(self._pa, obs)
+        a_pi = torch.tanh(pre)
+        x2 = torch.cat([torch.cat([obs, obs], dim=1), torch.cat([act, a_pi], dim=1)], dim=2)
+        q2, c_cache = self.critic_net.forward(self._pc, x2)
+        td = q2[:, :b] - y
+        closs = td.square().mean(dim=1)          # (K, 1)
+        q_pi = q2[:, b:]
+        aloss = -q_pi.mean(dim=1)
+        if cfg.actor_preact_penalty > 0:
+            aloss = aloss + cfg.actor_preact_penalty * pre.square().mean(dim=1)
+        return closs, aloss, td, pre, a_pi, q_pi, a_cache, c_cache
+
+    def _backward(self, td, pre, a_pi, a_cache, c_cache) -> None:
+        """Critic weights from the TD rows; actor weights through dQ/da of the mu(s) rows."""
+        cfg = self.cfg
+        b = td.shape[1]
+        gq = torch.cat([td * (2.0 / b), self._dq_actor[:, :b]], dim=1)
+        da = self.critic_net.backward(self._pc, c_cache, gq, self._gc, weight_rows=slice(0, b),
+                                      input_rows=slice(b, 2 * b),
+                                      input_cols=slice(self.obs_size, self.obs_size + 1))
+        gpre = torch.addcmul(da, da, a_pi * a_pi, value=-1.0)          # through tanh
+        if cfg.actor_preact_penalty > 0:
+            gpre = gpre.add_(pre, alpha=2.0 * cfg.actor_preact_penalty / b)
+        self.actor_net.backward(self._pa, a_cache, gpre, self._ga)
+        if cfg.grad_clip_norm > 0:
+            clip_grad_norm_per_seed(self._gc, cfg.grad_clip_norm)
+            clip_grad_norm_per_seed(self._ga, cfg.grad_clip_norm)
+
+    @torch.no_grad()
     def gradient_step(self, batch=None) -> None:
-        """One fused DDPG update (see the class docstring); raises NonFiniteLossError."""
+        """One DDPG update of every seed (see the class docstring); raises NonFiniteLossError
+        (weights left as before this step) when a loss of any seed is NaN/inf."""
         cfg = self.cfg
         if batch is None:
-            batch = self.buffer.sample(cfg.batch_size, self.generator)
-        obs = batch[0]
-        closs = self.critic_loss(batch)
-        pre = self.actor.forward_preact(obs)
-        q = self.critic(obs, torch.tanh(pre))
-        aloss = -q.mean()
-        if cfg.actor_preact_penalty > 0:
-            aloss = aloss + cfg.actor_preact_penalty * pre.pow(2).mean()
-        if not bool(torch.isfinite(closs.detach() + aloss.detach())):
+            batch = self.buffer.sample(cfg.batch_size, self.generators)
+        closs, aloss, td, pre, a_pi, q_pi, a_cache, c_cache = self._losses(batch)
+        if not bool(torch.isfinite(closs + aloss).all()):
+            ok = torch.isfinite(closs + aloss).view(-1).tolist()
+            bad = [s for s, good in zip(self.seeds, ok) if not good]
             raise NonFiniteLossError(
-                f"non-finite loss at gradient step {self.gradient_steps_done}: critic "
-                f"{closs.item():.4g}, actor {aloss.item():.4g} (weights left as before this step)")
-        self.optimizer.zero_grad(set_to_none=True)
-        closs.backward(inputs=self._critic_params)
-        aloss.backward(inputs=self._actor_params)
-        if cfg.grad_clip_norm > 0:
-            torch.nn.utils.clip_grad_norm_(self._critic_params, cfg.grad_clip_norm)
-            torch.nn.utils.clip_grad_norm_(self._actor_params, cfg.grad_clip_norm)
+                f"non-finite loss at gradient step {self.gradient_steps_done} (seed(s) {bad}): "
+                f"critic {closs.view(-1).tolist()}, actor {aloss.view(-1).tolist()} "
+                "(weights left as before this step)")
+        self._backward(td, pre, a_pi, a_cache, c_cache)
         self.optimizer.step()
-        with torch.no_grad():
-            torch._foreach_lerp_(self._target_params, self._params, cfg.tau)   # Polyak
-            pa = pre.detach().abs()
-            self._acc += torch.stack([closs.detach(), aloss.detach(), q.detach().mean(),
-                                      pa.mean(), (pa > 2.65).float().mean()])  # |tanh|>0.99
+        # Polyak averaging, target <- target + tau (online - target), one kernel for all
+        self.target.flat.lerp_(self.params.flat, cfg.tau)
+        pa = pre.abs()
+        self._acc += torch.cat([closs, aloss, q_pi.mean(dim=1), pa.mean(dim=1),
+                                (pa > 2.65).float().mean(dim=1)], dim=1)  # |tanh| > 0.99
         self._acc_count += 1
         self.gradient_steps_done += 1
 
@@ -223,35 +307,37 @@ class DDPGLearner:
             raise NonFiniteLossError(
                 f"non-finite loss within the last {self._acc_count} gradient steps "
                 f"(before step {self.gradient_steps_done}): "
-                + ", ".join(f"{k}={v:.4g}" for k, v in zip(_STAT_NAMES, self._acc.tolist())))
+                + ", ".join(f"{k}={v}" for k, v in zip(_STAT_NAMES, self._acc.t().tolist())))
 
-    def pop_stats(self) -> dict[str, float]:
-        """Mean diagnostics since the last call, then reset (checks finiteness first)."""
+    def pop_stats(self) -> list[dict[str, float]]:
+        """Per seed: mean diagnostics since the last call, then reset (checks finiteness)."""
         self.check_finite()
         n = max(self._acc_count, 1)
-        m = {k: v / n for k, v in zip(_STAT_NAMES, self._acc.tolist())}
-        m["gradient_steps"] = float(self.gradient_steps_done)
+        out = []
+        for row in self._acc.tolist():
+            m = {k: v / n for k, v in zip(_STAT_NAMES, row)}
+            m["gradient_steps"] = float(self.gradient_steps_done)
+            out.append(m)
         self._acc.zero_()
         self._acc_count = 0
-        return m
+        return out
 
     # -- checkpoint -------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         return {
-            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "generator": self.generator.get_state(), "buffer": self.buffer.state_dict(),
-            "gradient_steps_done": self.gradient_steps_done,
+            "seeds": list(self.seeds), "params": self.params.flat.clone(),
+            "target": self.target.flat.clone(), "optimizer": self.optimizer.state_dict(),
+            "generators": [g.get_state() for g in self.generators],
+            "buffer": self.buffer.state_dict(), "gradient_steps_done": self.gradient_steps_done,
         }
 
     def load_state_dict(self, sd: dict[str, Any]) -> None:
-        self.actor.load_state_dict(sd["actor"])
-        self.critic.load_state_dict(sd["critic"])
-        self.actor_target.load_state_dict(sd["actor_target"])
-        self.critic_target.load_state_dict(sd["critic_target"])
+        if list(sd["seeds"]) != self.seeds:
+            raise ValueError(f"checkpoint holds seeds {list(sd['seeds'])}, not {self.seeds}")
+        self.params.flat.copy_(sd["params"])
+        self.target.flat.copy_(sd["target"])
         self.optimizer.load_state_dict(sd["optimizer"])
-        self.generator.set_state(sd["generator"])
+        for g, state in zip(self.generators, sd["generators"]):
+            g.set_state(state)
         self.buffer.load_state_dict(sd["buffer"])
         self.gradient_steps_done = int(sd["gradient_steps_done"])

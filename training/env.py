@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
 
-from kcs_drl_agent.observation import OBSERVATION_NAMES, ObservationSpec, observe
-from kcs_guidance.waypoints import WaypointManager
+from kcs_drl_agent.observation import OBSERVATION_NAMES, ObservationSpec, observe_batch
+from kcs_guidance.waypoints import BatchedWaypointManager
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y, ModelDomainError, initial_state, step_nd
 
@@ -119,6 +119,29 @@ def paper_reward(cross_track_error_L, course_error_rad, distance_to_waypoint_L):
     return r1 + r2 + r3
 
 
+def random_turning_path(rng: np.random.Generator, start_xy_L: np.ndarray, heading_rad: float,
+                        n_segments: int, segment_min_L: float, segment_max_L: float,
+                        max_turn_deg: float, turn_first: bool = True) -> np.ndarray:
+    """Waypoints (n_segments, 2) [L, NED] of a random polyline from ``start_xy_L``.
+
+    Each segment turns by U(-max_turn_deg, max_turn_deg) from the previous heading (the first
+    one too unless ``turn_first`` is False, then it keeps ``heading_rad``) and is
+    U(segment_min_L, segment_max_L) long; draws in that order (turn, then length). The one
+    generator of random multi-waypoint paths: the multi-waypoint MDP episodes here and the
+    validation paths (training/validation.py).
+    """
+    heading = float(heading_rad)
+    p = np.asarray(start_xy_L, dtype=float).reshape(2)
+    out = []
+    for j in range(int(n_segments)):
+        if turn_first or j > 0:
+            heading += math.radians(rng.uniform(-max_turn_deg, max_turn_deg))
+        length = rng.uniform(segment_min_L, segment_max_L)
+        p = p + length * np.array([math.cos(heading), math.sin(heading)])
+        out.append(p)
+    return np.array(out).reshape(-1, 2)
+
+
 class BatchedShipEnv:
     """N independent episodes stepped together with the batched model (step_nd on (N, 7)).
 
@@ -126,56 +149,73 @@ class BatchedShipEnv:
     transition just made; next_obs is the true next observation even where an episode ended.
     With ``autoreset`` the finished ships start new episodes at once, and ``self.obs`` is the
     observation to act on next (the reset one for those ships).
+
+    ``group_seeds`` (K seeds): K independent groups of ``num_envs`` ships each (N = K
+    num_envs), group g drawing its episodes from its own generator seeded ``group_seeds[g]``,
+    so that group g sees exactly the episodes of ``BatchedShipEnv(cfg, num_envs,
+    seed=group_seeds[g])`` (the K-seed trainer).
+
+    Geometry and observation for all ships at once (``BatchedWaypointManager``,
+    ``observe_batch``): the same switching rule and formulas as the agent's scalar path.
     """
 
     def __init__(self, cfg: EnvConfig, num_envs: int, seed: Optional[int] = None,
-                 autoreset: bool = True, rng: Optional[np.random.Generator] = None):
+                 autoreset: bool = True, rng: Optional[np.random.Generator] = None,
+                 group_seeds: Optional[Sequence[int]] = None):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         self.cfg = cfg
-        self.n = int(num_envs)
+        if group_seeds is None:
+            self.rngs = [rng if rng is not None else np.random.default_rng(seed)]
+        else:
+            self.rngs = [np.random.default_rng(int(s)) for s in group_seeds]
+        self.group_size = int(num_envs)
+        self.n = self.group_size * len(self.rngs)
         self.spec = cfg.observation_spec
         self.autoreset = autoreset
-        self.rng = rng if rng is not None else np.random.default_rng(seed)
-        self.managers = [WaypointManager(switch_radius_L=cfg.switch_radius_L,
-                                         final_radius_L=cfg.goal_radius_L)
-                         for _ in range(self.n)]
+        self.manager = BatchedWaypointManager(self.n, cfg.switch_radius_L, cfg.goal_radius_L,
+                                              max_waypoints=cfg.episode_waypoints)
         self.paths: list[np.ndarray] = [np.zeros((1, 2))] * self.n
-        self.rest_L: list[np.ndarray] = [np.zeros(1)] * self.n   # path length after wp k
+        self.rest_L = np.zeros((self.n, cfg.episode_waypoints))   # path length after wp k
         self.states = np.zeros((self.n, STATE_SIZE))
         self.goals = np.zeros((self.n, 2))
         self.steps = np.zeros(self.n, dtype=np.int64)
         self.prev_action = np.zeros(self.n)
         self.episode_return = np.zeros(self.n)
         self.obs = np.zeros((self.n, self.spec.size), dtype=np.float32)
-        self.errors = [None] * self.n
+        self.d_wp = np.zeros(self.n)
         self.chi_e = np.zeros(self.n)
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator of the first (for a plain env: the only) group."""
+        return self.rngs[0]
+
     # -- episodes --------------------------------------------------------------------------
-    def sample_goal(self) -> np.ndarray:
+    def sample_goal(self, group: int = 0) -> np.ndarray:
         """Goal (2,) [L]: distance U(min, max), bearing U(-pi, pi), from the origin."""
         c = self.cfg
-        dist = self.rng.uniform(c.goal_distance_min_L, c.goal_distance_max_L)
-        bearing = self.rng.uniform(-math.pi, math.pi)
+        rng = self.rngs[group]
+        dist = rng.uniform(c.goal_distance_min_L, c.goal_distance_max_L)
+        bearing = rng.uniform(-math.pi, math.pi)
         return np.array([dist * math.cos(bearing), dist * math.sin(bearing)])
 
-    def sample_path(self) -> np.ndarray:
+    def sample_path(self, group: int = 0) -> np.ndarray:
         """Waypoints (M, 2) [L]: the paper's random goal, then M - 1 random further segments."""
         c = self.cfg
-        wps = [self.sample_goal()]
-        heading = math.atan2(wps[0][1], wps[0][0])
-        for _ in range(c.episode_waypoints - 1):
-            heading += math.radians(self.rng.uniform(-c.max_turn_deg, c.max_turn_deg))
-            length = self.rng.uniform(c.segment_min_L, c.segment_max_L)
-            wps.append(wps[-1] + length * np.array([math.cos(heading), math.sin(heading)]))
-        return np.array(wps)
+        goal = self.sample_goal(group)
+        rest = random_turning_path(self.rngs[group], goal, math.atan2(goal[1], goal[0]),
+                                   c.episode_waypoints - 1, c.segment_min_L, c.segment_max_L,
+                                   c.max_turn_deg)
+        return np.vstack((goal.reshape(1, 2), rest))
 
     def reset_ship(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
         """New episode for ship i; ``goal_xy_L`` (2,) or a path (M, 2) fixes the waypoints."""
         c = self.cfg
         if goal_xy_L is None:
-            path = self.sample_path() if c.episode_waypoints > 1 else \
-                self.sample_goal().reshape(1, 2)
+            g = i // self.group_size
+            path = self.sample_path(g) if c.episode_waypoints > 1 else \
+                self.sample_goal(g).reshape(1, 2)
         else:
             path = np.asarray(goal_xy_L, float).reshape(-1, 2)
         self.states[i] = initial_state(u_nd=c.start_u_nd, psi_rad=c.start_psi_rad)
@@ -183,15 +223,26 @@ class BatchedShipEnv:
         self.steps[i] = 0
         self.prev_action[i] = 0.0
         self.episode_return[i] = 0.0
-        self.obs[i], self.errors[i], self.chi_e[i] = observe(self.managers[i], self.states[i],
-                                                             self.spec)
+        self._observe_rows(np.array([i]))
 
     def _set_path(self, i: int, path: np.ndarray) -> None:
         self.paths[i] = path
         self.goals[i] = path[-1]
         seg = np.hypot(*np.diff(path, axis=0).T) if len(path) > 1 else np.zeros(0)
-        self.rest_L[i] = np.append(np.cumsum(seg[::-1])[::-1], 0.0)
-        self.managers[i].reset(path, (0.0, 0.0))
+        rest = np.append(np.cumsum(seg[::-1])[::-1], 0.0)
+        if len(rest) > self.rest_L.shape[1]:
+            self.rest_L = np.pad(self.rest_L, ((0, 0), (0, len(rest) - self.rest_L.shape[1])))
+        self.rest_L[i] = 0.0
+        self.rest_L[i, :len(rest)] = rest
+        self.manager.reset(i, path, (0.0, 0.0))
+
+    def _observe_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """Observation of ships ``rows`` into ``self.obs`` (switching applied); the errors."""
+        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows)
+        self.obs[rows] = obs
+        self.d_wp[rows] = err["distance_to_waypoint_L"]
+        self.chi_e[rows] = chi_e
+        return err
 
     def reset(self) -> np.ndarray:
         for i in range(self.n):
@@ -215,30 +266,15 @@ class BatchedShipEnv:
                     bad[i] = True
         return bad
 
-    def step(self, actions: np.ndarray):
-        """Apply normalised actions (N,) or (N, 1) in [-1, 1]; see the class docstring."""
+    def _reward(self, a: np.ndarray, err: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (5-6) with the options, on the state after the step; (reward, success)."""
         c = self.cfg
-        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n), -1.0, 1.0)
-        delta_c = a * RUDDER_LIMIT_RAD
-        bad = self._advance(delta_c)
-        self.steps += 1
-        d_c = np.empty(self.n)
-        d_wp = np.empty(self.n)
-        d_reward = np.empty(self.n)
-        on_last = np.empty(self.n, dtype=bool)
-        beyond = np.empty(self.n, dtype=bool)
-        next_obs = np.empty_like(self.obs)
-        along_path = c.distance_reward_to == "goal_along_path"
-        for i in range(self.n):
-            next_obs[i], err, self.chi_e[i] = observe(self.managers[i], self.states[i],
-                                                      self.spec)
-            self.errors[i] = err
-            d_c[i] = err.cross_track_error_L
-            d_wp[i] = err.distance_to_waypoint_L
-            k = err.active_index
-            d_reward[i] = d_wp[i] + (self.rest_L[i][k] if along_path else 0.0)
-            on_last[i] = k == len(self.paths[i]) - 1
-            beyond[i] = err.along_track_L >= err.segment_length_L
+        rows = np.arange(self.n)
+        k = err["active_index"]
+        d_c = err["cross_track_error_L"]
+        d_wp = err["distance_to_waypoint_L"]
+        d_reward = d_wp + self.rest_L[rows, k] if c.distance_reward_to == "goal_along_path" \
+            else d_wp
         reward = paper_reward(d_c, self.chi_e, d_reward)
         if c.rudder_angle_penalty > 0:
             reward -= c.rudder_angle_penalty * a * a
@@ -246,23 +282,40 @@ class BatchedShipEnv:
             reward -= c.rudder_change_penalty * (a - self.prev_action) ** 2
         if c.cross_track_penalty > 0:
             reward -= c.cross_track_penalty * np.abs(d_c)
+        on_last = k == self.manager.n_waypoints - 1
         success = on_last & (d_wp <= c.goal_radius_L)
-        reward = reward + np.where(success, c.goal_reward, 0.0)
+        return reward + np.where(success, c.goal_reward, 0.0), success
+
+    def _missed(self, err: dict[str, np.ndarray], success: np.ndarray) -> np.ndarray:
+        """Missed waypoint: on the last segment, past the normal through the goal, moving away."""
+        if not self.cfg.missed_waypoint:
+            return np.zeros(self.n, bool)
         s = self.states
+        on_last = err["active_index"] == self.manager.n_waypoints - 1
+        beyond = err["along_track_L"] >= err["segment_length_L"]
         vel_n = s[:, U] * np.cos(s[:, PSI]) - s[:, V] * np.sin(s[:, PSI])
         vel_e = s[:, U] * np.sin(s[:, PSI]) + s[:, V] * np.cos(s[:, PSI])
         moving_away = (vel_n * (self.goals[:, 0] - s[:, X])
                        + vel_e * (self.goals[:, 1] - s[:, Y])) < 0.0
-        missed = ~success & on_last & beyond & moving_away if c.missed_waypoint else \
-            np.zeros(self.n, bool)
+        return ~success & on_last & beyond & moving_away
+
+    def step(self, actions: np.ndarray):
+        """Apply normalised actions (N,) or (N, 1) in [-1, 1]; see the class docstring."""
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n), -1.0, 1.0)
+        delta_c = a * RUDDER_LIMIT_RAD
+        bad = self._advance(delta_c)
+        self.steps += 1
+        err = self._observe_rows(np.arange(self.n))
+        next_obs = self.obs.copy()
+        reward, success = self._reward(a, err)
+        missed = self._missed(err, success)
         terminated = success | missed | bad
-        truncated = ~terminated & (self.steps >= c.max_steps)
+        truncated = ~terminated & (self.steps >= self.cfg.max_steps)
         self.prev_action = a
         self.episode_return += reward
         info = {"success": success, "missed": missed, "model_domain": bad,
                 "episode_return": self.episode_return.copy(), "episode_length": self.steps.copy(),
                 "rudder_command_rad": delta_c}
-        self.obs = next_obs.copy()
         if self.autoreset:
             for i in np.flatnonzero(terminated | truncated):
                 self.reset_ship(int(i))
@@ -270,7 +323,7 @@ class BatchedShipEnv:
 
     # -- checkpoint --------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue these episodes bit for bit (numpy arrays + RNG)."""
+        """Everything needed to continue these episodes bit for bit (numpy arrays + RNGs)."""
         m = max(len(p) for p in self.paths)
         paths = np.full((self.n, m, 2), np.nan)
         for i, p in enumerate(self.paths):
@@ -278,10 +331,13 @@ class BatchedShipEnv:
         return {"states": self.states.copy(), "goals": self.goals.copy(), "paths": paths,
                 "steps": self.steps.copy(), "prev_action": self.prev_action.copy(),
                 "episode_return": self.episode_return.copy(),
-                "rng": self.rng.bit_generator.state}
+                "active_index": self.manager.active_index.copy(),
+                "finished": self.manager.finished.copy(),
+                "rngs": [r.bit_generator.state for r in self.rngs]}
 
     def load_state_dict(self, sd: dict[str, Any]) -> None:
-        self.rng.bit_generator.state = sd["rng"]
+        for r, state in zip(self.rngs, sd["rngs"]):
+            r.bit_generator.state = state
         self.states = np.array(sd["states"], dtype=float)
         self.goals = np.array(sd["goals"], dtype=float)
         self.steps = np.array(sd["steps"], dtype=np.int64)
@@ -289,13 +345,10 @@ class BatchedShipEnv:
         self.episode_return = np.array(sd["episode_return"], dtype=float)
         paths = np.array(sd["paths"], dtype=float)
         for i in range(self.n):
-            # rebuild the managers on the same path; replaying the switching rule at the
-            # current position gives the same errors for a single segment (the training MDP
-            # of the paper); a multi-waypoint episode restarts its switching there
-            p = paths[i][np.isfinite(paths[i]).all(axis=1)]
-            self._set_path(i, p)
-            self.obs[i], self.errors[i], self.chi_e[i] = observe(self.managers[i],
-                                                                 self.states[i], self.spec)
+            self._set_path(i, paths[i][np.isfinite(paths[i]).all(axis=1)])
+        self.manager.active_index[:] = np.asarray(sd["active_index"], dtype=np.int64)
+        self.manager.finished[:] = np.asarray(sd["finished"], dtype=bool)
+        self._observe_rows(np.arange(self.n))
 
 
 class ShipWaypointEnv(gym.Env):
@@ -328,7 +381,7 @@ class ShipWaypointEnv(gym.Env):
     def _info(self, step_info: Optional[dict] = None) -> dict[str, Any]:
         core = self._core
         info = {"goal_xy_L": core.goals[0].copy(), "state_nd": core.states[0].copy(),
-                "distance_to_goal_L": float(core.errors[0].distance_to_waypoint_L)}
+                "distance_to_goal_L": float(core.d_wp[0])}
         if step_info is not None:
             for key in ("success", "missed", "model_domain"):
                 info[key] = bool(step_info[key][0])

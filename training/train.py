@@ -22,6 +22,7 @@ if __package__ in (None, ""):  # started as a file path: the modules import each
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -30,13 +31,13 @@ import sys
 import time
 from collections import deque
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
 import torch
 import yaml
 
-from training.config import TrainConfig, load_config
+from training.config import ConfigError, TrainConfig, load_config
 from training.ddpg import DDPGLearner, NonFiniteLossError
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
@@ -90,68 +91,116 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
     return meta
 
 
-class Trainer:
-    """Owns env, learner, logs and the selection snapshot; ``run()`` trains to total_steps."""
+class CsvLog:
+    """``log.csv`` of one run: the header once, then one appended line per row."""
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool = True):
-        torch.set_num_threads(1)
+    def __init__(self, path: Path, rows: Sequence[dict[str, Any]] = ()):
+        self.path = Path(path)
+        with open(self.path, "w", newline="") as f:      # a fresh run, or the rows of a resume
+            w = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: r.get(k, "") for k in CSV_FIELDS})
+
+    def append(self, row: dict[str, Any]) -> None:
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=CSV_FIELDS).writerow(
+                {k: row.get(k, "") for k in CSV_FIELDS})
+
+
+class SeedRun:
+    """Bookkeeping of one seed: its run folder, last 100 episodes, log rows, selection."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool):
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.progress = progress
-        self.env = BatchedShipEnv(cfg.env, cfg.num_envs, seed=cfg.seed)
-        self.learner = DDPGLearner(cfg.env.observation_spec.size, cfg.ddpg, seed=cfg.seed)
-        self.env.reset()
-        self.env_steps = 0
+        self.recent: deque = deque(maxlen=100)       # (return, success, missed, length)
         self.episodes = 0
-        self.pending_updates = 0.0
-        self.recent = deque(maxlen=100)          # (return, success, missed, length)
-        self.last_log_step = 0
-        self.last_val_step = 0
-        self.best: Optional[dict[str, Any]] = None    # selection record
-        self.lock_reported = False
         self.rows: list[dict[str, Any]] = []
-        self.wall_offset = 0.0
-        self._val_paths = validation_paths(cfg.validation)
+        self.best: Optional[dict[str, Any]] = None
+        self.lock_reported = False
+        self.status = "running"
+        self.csv: Optional[CsvLog] = None
 
-    # -- logs -----------------------------------------------------------------------------
-    def log_event(self, text: str) -> None:
-        line = f"[{self.env_steps:>9d}] {text}"
+    def log_event(self, env_steps: int, text: str) -> None:
+        line = f"[{env_steps:>9d}] {text}"
         with open(self.run_dir / "train.log", "a") as f:
             f.write(line + "\n")
         if self.progress:
             from tqdm import tqdm
             tqdm.write(line)
 
-    def _write_csv(self) -> None:
-        with open(self.run_dir / "log.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CSV_FIELDS)
-            w.writeheader()
-            for r in self.rows:
-                w.writerow({k: r.get(k, "") for k in CSV_FIELDS})
+    def record_episodes(self, info: dict[str, np.ndarray], ended: np.ndarray) -> None:
+        """Append the episodes that ended (ship indices of this seed's group)."""
+        for i in ended:
+            self.recent.append((float(info["episode_return"][i]), float(info["success"][i]),
+                                float(info["missed"][i]), float(info["episode_length"][i])))
+        self.episodes += len(ended)
 
-    # -- validation ------------------------------------------------------------------------
-    def validate(self) -> dict[str, Any]:
+    def state(self) -> dict[str, Any]:
+        return {"recent": [list(r) for r in self.recent], "episodes": self.episodes,
+                "best": json.dumps(self.best), "lock_reported": self.lock_reported,
+                "rows": json.dumps(self.rows), "status": self.status}
+
+    def load_state(self, sd: dict[str, Any]) -> None:
+        self.recent = deque((tuple(r) for r in sd["recent"]), maxlen=100)
+        self.episodes = int(sd["episodes"])
+        self.best = json.loads(sd["best"])
+        self.lock_reported = bool(sd["lock_reported"])
+        self.rows = json.loads(sd["rows"])
+        self.status = str(sd["status"])
+        self.csv = CsvLog(self.run_dir / "log.csv", self.rows)
+
+    def make_row(self, env_steps: int, stats: dict[str, float], wall_s: float,
+                 steps_per_s: float, val: Optional[dict]) -> dict[str, Any]:
+        """One log row: the last 100 episodes, the learner's stats, validation, lock flag."""
+        rec = np.array(self.recent, dtype=float) if self.recent else np.full((1, 4), np.nan)
+        row = {"env_steps": env_steps, "episodes": self.episodes,
+               "return_mean100": float(rec[:, 0].mean()),
+               "success_rate100": float(rec[:, 1].mean()),
+               "missed_rate100": float(rec[:, 2].mean()),
+               "ep_len_mean100": float(rec[:, 3].mean()),
+               "steps_per_s": steps_per_s, "wall_s": wall_s}
+        row.update({k: stats[k] for k in ("critic_loss", "actor_loss", "q_mean",
+                                          "actor_preact_abs", "actor_saturated_frac",
+                                          "gradient_steps")})
+        if val is not None:
+            row.update({"val_success": val["success_rate"],
+                        "val_all_completed": int(val["all_completed"]),
+                        "val_rms_cte_L": val["rms_cte_L"],
+                        "val_mean_abs_rudder_deg": val["mean_abs_rudder_deg"]})
+        row["lock_suspected"] = int(env_steps >= self.cfg.lock_check_after_steps
+                                    and row["success_rate100"] == 0.0
+                                    and row["actor_saturated_frac"]
+                                    >= self.cfg.lock_saturation_frac)
+        return row
+
+    def add_row(self, env_steps: int, row: dict[str, Any]) -> None:
+        """Keep and append the row; say once when a lock is suspected."""
+        if row["lock_suspected"] and not self.lock_reported:
+            self.log_event(env_steps, (
+                f"LOCK suspected: success 0 % over the last 100 episodes and "
+                f"{100 * row['actor_saturated_frac']:.0f} % of actor outputs saturated "
+                f"(mean |pre-tanh| {row['actor_preact_abs']:.1f}): rudder pinned at +-35 deg, "
+                "the ship circles. See training/README.md (observation scaling, "
+                "actor_preact_penalty)."))
+            self.lock_reported = True
+        self.rows.append(row)
+        if self.csv is None:
+            self.csv = CsvLog(self.run_dir / "log.csv")
+        self.csv.append(row)
+
+    def select(self, actor: torch.nn.Module, res: dict[str, Any], n_paths: int) -> bool:
+        """Snapshot and selection rule of the validation ``res``; True if it is the new best."""
         v = self.cfg.validation
-        actor = self.learner.actor
-        actor.eval()
-        sr = mdp_success_rate(actor, self.cfg.env, v.n_episodes, seed=v.seed + 1)
-        spec = self.cfg.env.observation_spec
-        c = self.cfg.controller
-        paths = run_paths(lambda: DDPGController(actor, spec, None, c.switch_radius_L,
-                                                 c.final_radius_L), self._val_paths)
-        actor.train()
-        res = {"env_steps": self.env_steps, "success_rate": sr["success_rate"],
-               "all_completed": paths["all_completed"], "n_completed": paths["n_completed"],
-               "rms_cte_L": paths["rms_cte_L"], "max_cte_L": paths["max_cte_L"],
-               "mean_abs_rudder_deg": paths["mean_abs_rudder_deg"],
-               "rudder_rate_rms_deg_s": paths["rudder_rate_rms_deg_s"]}
         qualifies = res["success_rate"] >= v.min_success
         key = (-res["n_completed"], res["rms_cte_L"])
         better = qualifies and (self.best is None
                                 or key < (-self.best["n_completed"], self.best["rms_cte_L"]))
         if v.keep_snapshots:
-            save_policy(actor, self.run_dir / "snapshots" / f"step_{self.env_steps:08d}",
+            save_policy(actor, self.run_dir / "snapshots" / f"step_{res['env_steps']:08d}",
                         policy_metadata(self.cfg, {"training": {"seed": self.cfg.seed,
                                                                 "validation": res}}))
         if better:
@@ -159,176 +208,287 @@ class Trainer:
             save_policy(actor, self.run_dir / "policy_best",
                         policy_metadata(self.cfg, {"training": {"seed": self.cfg.seed,
                                                                 "selected": res}}))
-        self.log_event(
+        self.log_event(res["env_steps"], (
             f"validation: success {res['success_rate']:.2f}, paths {res['n_completed']}/"
-            f"{len(self._val_paths)}, rms cte {res['rms_cte_L']:.3f} L, mean |rudder| "
-            f"{res['mean_abs_rudder_deg']:.1f} deg{'  <- best' if better else ''}")
+            f"{n_paths}, rms cte {res['rms_cte_L']:.3f} L, mean |rudder| "
+            f"{res['mean_abs_rudder_deg']:.1f} deg{'  <- best' if better else ''}"))
+        return better
+
+    def finish(self, actor: torch.nn.Module, env_steps: int, gradient_steps: int,
+               wall_s: float) -> dict[str, Any]:
+        """policy_final (unless stopped on NaN), the Fig. 2 plot and summary.json."""
+        cfg = self.cfg
+        if self.status != "stopped_nan":
+            save_policy(actor, self.run_dir / "policy_final",
+                        policy_metadata(cfg, {"training": {"seed": cfg.seed,
+                                                           "env_steps": env_steps}}))
+        try:
+            plot_training(self.run_dir / "log.csv", self.run_dir / "returns_loss.png",
+                          title=f"{cfg.name} seed {cfg.seed}")
+        except Exception as exc:  # plotting must never lose a run
+            self.log_event(env_steps, f"plot failed: {exc}")
+        summary = {"status": self.status, "env_steps": env_steps, "episodes": self.episodes,
+                   "wall_s": wall_s, "steps_per_s": (env_steps / wall_s if wall_s > 0 else 0.0),
+                   "gradient_steps": gradient_steps, "best": self.best,
+                   "last_row": self.rows[-1] if self.rows else None, "seed": cfg.seed}
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        return summary
+
+
+class Trainer:
+    """Env, learner and per-seed bookkeeping; ``run()`` trains to total_steps.
+
+    ``seeds`` (default ``[cfg.seed]``): K seeds trained at once on stacked networks, each with
+    its own networks, optimiser state, replay buffer, noise and group of ``num_envs`` ships,
+    and each writing its own run folder, the same as a lone run of that seed would:
+    ``run_dir`` itself for one seed, ``run_dir/<name>_s<seed>`` for several (or ``run_dirs``).
+    ``env_steps`` and ``total_steps`` count the transitions of each seed.
+    """
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool = True,
+                 seeds: Optional[Sequence[int]] = None,
+                 run_dirs: Optional[Sequence[Path]] = None):
+        torch.set_num_threads(1)
+        self.cfg = cfg
+        self.seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
+        if len(set(self.seeds)) != len(self.seeds) or not self.seeds:
+            raise ValueError(f"seeds must be distinct and at least one, got {self.seeds}")
+        self.run_dir = Path(run_dir)
+        if run_dirs is None:
+            run_dirs = [self.run_dir] if len(self.seeds) == 1 else \
+                [self.run_dir / f"{cfg.name}_s{s}" for s in self.seeds]
+        self.checkpoint_path = Path(run_dirs[0]) / "checkpoint.pt"
+        self.progress = progress
+        self.runs = [SeedRun(dataclasses.replace(cfg, seed=s), d, progress)
+                     for s, d in zip(self.seeds, run_dirs)]
+        self.env = BatchedShipEnv(cfg.env, cfg.num_envs, group_seeds=self.seeds)
+        self.learner = DDPGLearner(cfg.env.observation_spec.size, cfg.ddpg, seeds=self.seeds)
+        self.env.reset()
+        self.env_steps = 0
+        self.pending_updates = 0.0
+        self.last_log_step = 0
+        self.last_val_step = 0
+        self.wall_offset = 0.0
+        self._val_paths = validation_paths(cfg.validation)
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """The first seed's log rows."""
+        return self.runs[0].rows
+
+    @property
+    def best(self) -> Optional[dict[str, Any]]:
+        return self.runs[0].best
+
+    def log_event(self, text: str) -> None:
+        for r in self.runs:
+            r.log_event(self.env_steps, text)
+
+    # -- validation ------------------------------------------------------------------------
+    def validate(self, k: int = 0) -> dict[str, Any]:
+        """Seed k's deterministic actor on the MDP and on the validation paths; selection."""
+        v = self.cfg.validation
+        actor = self.learner.actor_module(k)
+        actor.eval()
+        sr = mdp_success_rate(actor, self.cfg.env, v.n_episodes, seed=v.seed + 1)
+        spec = self.cfg.env.observation_spec
+        c = self.cfg.controller
+        paths = run_paths(lambda: DDPGController(actor, spec, None, c.switch_radius_L,
+                                                 c.final_radius_L), self._val_paths)
+        res = {"env_steps": self.env_steps, "success_rate": sr["success_rate"],
+               "all_completed": paths["all_completed"], "n_completed": paths["n_completed"],
+               "rms_cte_L": paths["rms_cte_L"], "max_cte_L": paths["max_cte_L"],
+               "mean_abs_rudder_deg": paths["mean_abs_rudder_deg"],
+               "rudder_rate_rms_deg_s": paths["rudder_rate_rms_deg_s"]}
+        self.runs[k].select(actor, res, len(self._val_paths))
         return res
 
     # -- checkpoint -------------------------------------------------------------------------
     def save_checkpoint(self, wall_s: float) -> None:
-        env_sd = self.env.state_dict()
         sd = {
             "learner": self.learner.state_dict(),
-            "env": {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v)
-                    for k, v in env_sd.items()},
-            "env_steps": self.env_steps, "episodes": self.episodes,
-            "pending_updates": self.pending_updates, "recent": [list(r) for r in self.recent],
+            "env": _to_torch(self.env.state_dict()),
+            "env_steps": self.env_steps, "pending_updates": self.pending_updates,
             "last_log_step": self.last_log_step, "last_val_step": self.last_val_step,
-            "best": json.dumps(self.best), "lock_reported": self.lock_reported,
-            "rows": json.dumps(self.rows), "wall_s": wall_s,
-            "config": json.dumps(self.cfg.to_dict()),
+            "runs": [r.state() for r in self.runs], "wall_s": wall_s,
+            "config": json.dumps(self.cfg.to_dict()), "seeds": list(self.seeds),
         }
-        tmp = self.run_dir / "checkpoint.pt.tmp"
+        tmp = self.checkpoint_path.with_suffix(".pt.tmp")
         torch.save(sd, tmp)
-        tmp.replace(self.run_dir / "checkpoint.pt")
+        tmp.replace(self.checkpoint_path)
 
     def load_checkpoint(self) -> None:
-        path = self.run_dir / "checkpoint.pt"
+        path = self.checkpoint_path
         sd = torch.load(path, weights_only=True)
-        saved = json.loads(sd["config"])
-        now = json.loads(json.dumps(self.cfg.to_dict()))
-        saved.pop("total_steps", None)
-        now.pop("total_steps", None)        # resuming may extend the run
-        if saved != now:
-            diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
-            raise SystemExit(f"{path}: checkpoint was made with another config (differs in "
-                             f"{diff}); refusing to resume (use a new --run-dir)")
+        _check_same_config(path, json.loads(sd["config"]), self.cfg.to_dict())
+        if list(sd["seeds"]) != self.seeds:
+            raise SystemExit(f"{path}: checkpoint holds seeds {list(sd['seeds'])}, not "
+                             f"{self.seeds}; refusing to resume")
         self.learner.load_state_dict(sd["learner"])
-        self.env.load_state_dict({k: (v.numpy() if torch.is_tensor(v) else v)
-                                  for k, v in sd["env"].items()})
+        self.env.load_state_dict(_to_numpy(sd["env"]))
         self.env_steps = int(sd["env_steps"])
-        self.episodes = int(sd["episodes"])
         self.pending_updates = float(sd["pending_updates"])
-        self.recent = deque((tuple(r) for r in sd["recent"]), maxlen=100)
         self.last_log_step = int(sd["last_log_step"])
         self.last_val_step = int(sd["last_val_step"])
-        self.best = json.loads(sd["best"])
-        self.lock_reported = bool(sd["lock_reported"])
-        self.rows = json.loads(sd["rows"])
+        for r, rs in zip(self.runs, sd["runs"]):
+            r.load_state(rs)
         self.wall_offset = float(sd["wall_s"])
         self.log_event(f"resumed from {path}")
 
-    # -- main loop --------------------------------------------------------------------------
-    def _log_row(self, wall_s: float, dt_s: float, dsteps: int, val: Optional[dict]) -> None:
-        cfg = self.cfg
-        st = self.learner.pop_stats()
-        rec = np.array(self.recent, dtype=float) if self.recent else np.full((1, 4), np.nan)
-        row = {"env_steps": self.env_steps, "episodes": self.episodes,
-               "return_mean100": float(rec[:, 0].mean()),
-               "success_rate100": float(rec[:, 1].mean()),
-               "missed_rate100": float(rec[:, 2].mean()),
-               "ep_len_mean100": float(rec[:, 3].mean()),
-               "steps_per_s": dsteps / max(dt_s, 1e-9), "wall_s": wall_s}
-        row.update({k: st[k] for k in ("critic_loss", "actor_loss", "q_mean", "actor_preact_abs",
-                                       "actor_saturated_frac", "gradient_steps")})
-        if val is not None:
-            row.update({"val_success": val["success_rate"],
-                        "val_all_completed": int(val["all_completed"]),
-                        "val_rms_cte_L": val["rms_cte_L"],
-                        "val_mean_abs_rudder_deg": val["mean_abs_rudder_deg"]})
-        lock = (self.env_steps >= cfg.lock_check_after_steps
-                and row["success_rate100"] == 0.0
-                and row["actor_saturated_frac"] >= cfg.lock_saturation_frac)
-        row["lock_suspected"] = int(lock)
-        if lock and not self.lock_reported:
-            self.log_event(
-                f"LOCK suspected: success 0 % over the last 100 episodes and "
-                f"{100 * row['actor_saturated_frac']:.0f} % of actor outputs saturated "
-                f"(mean |pre-tanh| {row['actor_preact_abs']:.1f}): rudder pinned at +-35 deg, "
-                "the ship circles. See training/README.md (observation scaling, "
-                "actor_preact_penalty).")
-            self.lock_reported = True
-        self.rows.append(row)
-        self._write_csv()
-        return row
+    # -- the steps of the main loop -------------------------------------------------------
+    def collect(self) -> None:
+        """One batched step of every ship: act with noise, step, store, count episodes."""
+        env, lrn = self.env, self.learner
+        obs_t = torch.from_numpy(env.obs)
+        a, _pre = lrn.act(obs_t, explore=True)
+        next_obs, rew, term, trunc, info = env.step(a.numpy()[:, 0])
+        lrn.buffer.add(obs_t, a, torch.from_numpy(rew), torch.from_numpy(next_obs),
+                       torch.from_numpy(term))
+        self.env_steps += self.cfg.num_envs
+        ended = np.flatnonzero(term | trunc)
+        if len(ended):
+            n = self.cfg.num_envs
+            for k, run in enumerate(self.runs):
+                run.record_episodes(info, ended[(ended >= k * n) & (ended < (k + 1) * n)])
+
+    def learn(self) -> None:
+        """The gradient steps owed: one per ``train_every_transitions`` transitions stored."""
+        dc = self.cfg.ddpg
+        if self.learner.buffer.size < dc.learning_starts:
+            return
+        self.pending_updates += self.cfg.num_envs / dc.train_every_transitions
+        while self.pending_updates >= 1.0:
+            for _ in range(dc.gradient_steps):
+                self.learner.gradient_step()
+            self.pending_updates -= 1.0
+
+    def maybe_validate(self) -> Optional[list[dict[str, Any]]]:
+        v = self.cfg.validation
+        if (self.env_steps - self.last_val_step < v.interval_steps
+                or self.env_steps < v.start_after_steps):
+            return None
+        self.last_val_step = self.env_steps
+        return [self.validate(k) if r.status == "running" else None
+                for k, r in enumerate(self.runs)]
+
+    def log_rows(self, wall_s: float, dt_s: float, dsteps: int,
+                 vals: Optional[list]) -> list[dict[str, Any]]:
+        """A log row for every running seed; a seed with a lock and stop_on_lock stops."""
+        stats = self.learner.pop_stats()
+        rows = []
+        for k, run in enumerate(self.runs):
+            if run.status != "running":
+                continue
+            row = run.make_row(self.env_steps, stats[k], wall_s, dsteps / max(dt_s, 1e-9),
+                               vals[k] if vals else None)
+            run.add_row(self.env_steps, row)
+            rows.append(row)
+            if row["lock_suspected"] and self.cfg.stop_on_lock:
+                run.status = "stopped_lock"
+                run.finish(self.learner.actor_module(k), self.env_steps,
+                           self.learner.gradient_steps_done, wall_s)
+        self.last_log_step = self.env_steps
+        return rows
+
+    def _running(self) -> bool:
+        return any(r.status == "running" for r in self.runs)
 
     def run(self) -> dict[str, Any]:
+        """Train to total_steps; the summary of the first seed (all in ``summaries``)."""
         cfg = self.cfg
-        n = cfg.num_envs
-        lrn = self.learner
-        env = self.env
-        dc = cfg.ddpg
-        per_step_updates = n / dc.train_every_transitions
-        bar = None
-        if self.progress:
-            from tqdm import tqdm
-            bar = tqdm(total=cfg.total_steps, initial=self.env_steps, unit="step",
-                       dynamic_ncols=True, mininterval=1.0)
-        t_start = time.perf_counter()
-        t_last, steps_last = t_start, self.env_steps
-        status = "completed"
+        bar = self._progress_bar()
+        clock = _Clock(self.env_steps)
         try:
-            while self.env_steps < cfg.total_steps:
-                obs_t = torch.from_numpy(env.obs)
-                a, _pre = lrn.act(obs_t, explore=True)
-                next_obs, rew, term, trunc, info = env.step(a.numpy()[:, 0])
-                lrn.buffer.add(obs_t, a, torch.from_numpy(rew), torch.from_numpy(next_obs),
-                               torch.from_numpy(term))
-                self.env_steps += n
-                ended = np.flatnonzero(term | trunc)
-                for i in ended:
-                    self.recent.append((float(info["episode_return"][i]),
-                                        float(info["success"][i]), float(info["missed"][i]),
-                                        float(info["episode_length"][i])))
-                self.episodes += len(ended)
-                if lrn.buffer.size >= dc.learning_starts:
-                    self.pending_updates += per_step_updates
-                    while self.pending_updates >= 1.0:
-                        for _ in range(dc.gradient_steps):
-                            lrn.gradient_step()
-                        self.pending_updates -= 1.0
+            while self.env_steps < cfg.total_steps and self._running():
+                self.collect()
+                self.learn()
                 if bar is not None:
-                    bar.update(n)
-                val = None
-                if (self.env_steps - self.last_val_step >= cfg.validation.interval_steps
-                        and self.env_steps >= cfg.validation.start_after_steps):
-                    val = self.validate()
-                    self.last_val_step = self.env_steps
-                if self.env_steps - self.last_log_step >= cfg.log_interval_steps or val:
-                    now = time.perf_counter()
-                    row = self._log_row(self.wall_offset + now - t_start, now - t_last,
-                                        self.env_steps - steps_last, val)
-                    t_last, steps_last = now, self.env_steps
-                    self.last_log_step = self.env_steps
-                    if bar is not None:
-                        bar.set_postfix(ret=f"{row['return_mean100']:.0f}",
-                                        succ=f"{100 * row['success_rate100']:.0f}%",
-                                        closs=f"{row['critic_loss']:.2f}")
-                    if row["lock_suspected"] and cfg.stop_on_lock:
-                        status = "stopped_lock"
-                        break
+                    bar.update(cfg.num_envs)
+                vals = self.maybe_validate()
+                if self.env_steps - self.last_log_step >= cfg.log_interval_steps or vals:
+                    rows = self.log_rows(self.wall_offset + clock.elapsed(),
+                                         *clock.lap(self.env_steps), vals)
+                    _show(bar, rows)
                 if (cfg.checkpoint_interval_steps > 0 and self.env_steps
-                        % cfg.checkpoint_interval_steps < n):
-                    self.save_checkpoint(self.wall_offset + time.perf_counter() - t_start)
+                        % cfg.checkpoint_interval_steps < cfg.num_envs):
+                    self.save_checkpoint(self.wall_offset + clock.elapsed())
         except NonFiniteLossError as exc:
-            status = "stopped_nan"
+            for r in self.runs:
+                r.status = "stopped_nan"
             self.log_event(f"STOP: {exc}. The weights are no longer usable; nothing saved "
                            "after the last checkpoint.")
         finally:
             if bar is not None:
                 bar.close()
-        wall = self.wall_offset + time.perf_counter() - t_start
-        if status != "stopped_nan":
-            if self.env_steps - self.last_log_step > 0:
-                self._log_row(wall, time.perf_counter() - t_last, self.env_steps - steps_last,
-                              None)
-            save_policy(lrn.actor, self.run_dir / "policy_final",
-                        policy_metadata(cfg, {"training": {"seed": cfg.seed,
-                                                           "env_steps": self.env_steps}}))
-            if cfg.checkpoint_interval_steps > 0:
-                self.save_checkpoint(wall)
-        try:
-            plot_training(self.run_dir / "log.csv", self.run_dir / "returns_loss.png",
-                          title=f"{cfg.name} seed {cfg.seed}")
-        except Exception as exc:  # plotting must never lose a run
-            self.log_event(f"plot failed: {exc}")
-        summary = {"status": status, "env_steps": self.env_steps, "episodes": self.episodes,
-                   "wall_s": wall, "steps_per_s": (self.env_steps / wall if wall > 0 else 0.0),
-                   "gradient_steps": lrn.gradient_steps_done, "best": self.best,
-                   "last_row": self.rows[-1] if self.rows else None, "seed": cfg.seed}
-        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        return summary
+        return self._finish(self.wall_offset + clock.elapsed(), clock)
+
+    def _finish(self, wall: float, clock: "_Clock") -> dict[str, Any]:
+        running = self._running()
+        if running and self.env_steps - self.last_log_step > 0:
+            self.log_rows(wall, *clock.lap(self.env_steps), None)
+        if running and self.cfg.checkpoint_interval_steps > 0:
+            self.save_checkpoint(wall)
+        self.summaries = []
+        for k, r in enumerate(self.runs):
+            if r.status == "running":
+                r.status = "completed"
+            if r.status in ("completed", "stopped_nan"):
+                self.summaries.append(r.finish(self.learner.actor_module(k), self.env_steps,
+                                               self.learner.gradient_steps_done, wall))
+            else:
+                self.summaries.append(json.loads((r.run_dir / "summary.json").read_text()))
+        return self.summaries[0]
+
+    def _progress_bar(self):
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+        return tqdm(total=self.cfg.total_steps, initial=self.env_steps, unit="step",
+                    dynamic_ncols=True, mininterval=1.0)
+
+
+class _Clock:
+    """Wall time since the start and per-log-interval throughput."""
+
+    def __init__(self, steps: int):
+        self.t_start = self.t_last = time.perf_counter()
+        self.steps_last = steps
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t_start
+
+    def lap(self, steps: int) -> tuple[float, int]:
+        now = time.perf_counter()
+        out = (now - self.t_last, steps - self.steps_last)
+        self.t_last, self.steps_last = now, steps
+        return out
+
+
+def _show(bar, rows: list[dict[str, Any]]) -> None:
+    if bar is not None and rows:
+        row = rows[0]
+        bar.set_postfix(ret=f"{row['return_mean100']:.0f}",
+                        succ=f"{100 * row['success_rate100']:.0f}%",
+                        closs=f"{row['critic_loss']:.2f}")
+
+
+def _to_torch(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+
+
+def _to_numpy(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: (v.numpy() if torch.is_tensor(v) else v) for k, v in d.items()}
+
+
+def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
+    """Refuse to resume with another config (total_steps may differ: a resume may extend)."""
+    now = json.loads(json.dumps(now))
+    saved.pop("total_steps", None)
+    now.pop("total_steps", None)
+    if saved != now:
+        diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
+        raise SystemExit(f"{path}: checkpoint was made with another config (differs in "
+                         f"{diff}); refusing to resume (use a new --run-dir)")
 
 
 def plot_training(csv_path: Path, png_path: Path, title: str = "") -> None:
@@ -372,39 +532,65 @@ def plot_training(csv_path: Path, png_path: Path, title: str = "") -> None:
     plt.close(fig)
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/ddpg_paper.yaml"))
     ap.add_argument("--seed", type=int, default=None, help="override the config's seed")
+    ap.add_argument("--seeds", type=int, nargs="+", default=None,
+                    help="train these seeds at once (stacked networks), one run folder each")
     ap.add_argument("--total-steps", type=int, default=None)
     ap.add_argument("--run-dir", default=None,
-                    help="default training/runs/<name>_s<seed>")
-    ap.add_argument("--resume", action="store_true", help="continue from run-dir/checkpoint.pt")
+                    help="default training/runs/<name>_s<seed>; with --seeds the parent "
+                         "folder of the <name>_s<seed> folders (default training/runs)")
+    ap.add_argument("--resume", action="store_true", help="continue from the checkpoint")
     ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
-    cfg = load_config(args.config)
-    if args.seed is not None:
-        cfg.seed = args.seed
-    if args.total_steps is not None:
-        cfg.total_steps = args.total_steps
-    run_dir = Path(args.run_dir) if args.run_dir else \
-        REPO_ROOT / "training" / "runs" / f"{cfg.name}_s{cfg.seed}"
-    if (run_dir / "checkpoint.pt").exists() and not args.resume:
-        print(f"{run_dir} already holds a checkpoint: pass --resume or another --run-dir",
-              file=sys.stderr)
-        return 1
+    return ap.parse_args(argv)
+
+
+def write_run_config(cfg: TrainConfig, run_dir: Path) -> None:
+    """``config.yaml`` of a run folder: the resolved config."""
     run_dir.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     yaml.safe_dump(cfg.to_dict(), buf, sort_keys=False)
     (run_dir / "config.yaml").write_text(buf.getvalue())
-    trainer = Trainer(cfg, run_dir, progress=not args.no_progress)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    args = _parse_args(argv)
+    try:
+        cfg = load_config(args.config)
+    except ConfigError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    if args.seed is not None:
+        cfg.seed = args.seed
+    if args.total_steps is not None:
+        cfg.total_steps = args.total_steps
+    seeds = args.seeds or [cfg.seed]
+    cfg.seed = seeds[0]
+    runs = REPO_ROOT / "training" / "runs"
+    if len(seeds) == 1:
+        run_dir = Path(args.run_dir) if args.run_dir else runs / f"{cfg.name}_s{cfg.seed}"
+        run_dirs = [run_dir]
+    else:
+        run_dir = Path(args.run_dir) if args.run_dir else runs
+        run_dirs = [run_dir / f"{cfg.name}_s{s}" for s in seeds]
+    if (run_dirs[0] / "checkpoint.pt").exists() and not args.resume:
+        print(f"{run_dirs[0]} already holds a checkpoint: pass --resume or another --run-dir",
+              file=sys.stderr)
+        return 1
+    for s, d in zip(seeds, run_dirs):
+        write_run_config(dataclasses.replace(cfg, seed=s), d)
+    trainer = Trainer(cfg, run_dir, progress=not args.no_progress, seeds=seeds,
+                      run_dirs=run_dirs)
     if args.resume:
         trainer.load_checkpoint()
-    summary = trainer.run()
-    print(json.dumps({k: summary[k] for k in ("status", "env_steps", "wall_s", "steps_per_s",
-                                              "best")}, indent=2))
-    if summary["status"] == "stopped_nan":
+    trainer.run()
+    for summary in trainer.summaries:
+        print(json.dumps({k: summary[k] for k in ("seed", "status", "env_steps", "wall_s",
+                                                  "steps_per_s", "best")}, indent=2))
+    if any(s["status"] == "stopped_nan" for s in trainer.summaries):
         print("training stopped: non-finite loss (see train.log)", file=sys.stderr)
         return 2
     return 0

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 
-from training.env import BatchedShipEnv, EnvConfig
+from training.env import BatchedShipEnv, EnvConfig, random_turning_path
 from kcs_guidance.paths import Scenario
 from kcs_guidance.runner import run_closed_loop
 
@@ -27,15 +27,9 @@ def random_paths(seed: int, n_paths: int, n_waypoints: int, segment_min_L: float
     out = []
     for j in range(n_paths):
         heading = math.radians(rng.uniform(-30.0, 30.0))
-        p = np.zeros(2)
-        wps = []
-        for k in range(n_waypoints):
-            if k > 0:
-                heading += math.radians(rng.uniform(-max_turn_deg, max_turn_deg))
-            length = rng.uniform(segment_min_L, segment_max_L)
-            p = p + length * np.array([math.cos(heading), math.sin(heading)])
-            wps.append(p.copy())
-        out.append(Scenario(name=f"{prefix}_{j}", waypoints_L=np.array(wps),
+        wps = random_turning_path(rng, np.zeros(2), heading, n_waypoints, segment_min_L,
+                                  segment_max_L, max_turn_deg, turn_first=False)
+        out.append(Scenario(name=f"{prefix}_{j}", waypoints_L=wps,
                             description=f"random validation path {j} (seed {seed})"))
     return out
 

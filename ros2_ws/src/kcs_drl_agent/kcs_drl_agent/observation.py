@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
-from kcs_guidance.waypoints import PathErrors, WaypointManager, course_over_ground_rad
+from kcs_guidance.waypoints import (BatchedWaypointManager, PathErrors, WaypointManager,
+                                    course_over_ground_rad)
 from kcs_sim.angles import ssa
 from kcs_sim.model import PSI, R, STATE_SIZE, U, V, X, Y
 
@@ -133,4 +134,27 @@ def observe(manager: WaypointManager, state_nd: np.ndarray, spec: ObservationSpe
     extras = [next_turn_rad(manager, err) for name in spec.extras if name == "next_turn_rad"]
     obs = build_observation(err.cross_track_error_L, chi_e, err.distance_to_waypoint_L,
                             s[R], spec, *extras)
+    return obs, err, chi_e
+
+
+def observe_batch(manager: BatchedWaypointManager, states_nd: np.ndarray, spec: ObservationSpec,
+                  idx: Optional[np.ndarray] = None
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """:func:`observe` for the ships ``idx`` (default all) of a :class:`BatchedWaypointManager`.
+
+    ``states_nd`` (len(idx), STATE_SIZE). Returns (obs float32 (len(idx), spec.size), the
+    manager's error arrays, chi_e (len(idx),) [rad]); the same formulas as :func:`observe`
+    (chi = ssa(psi + atan2(v, u)), chi_e = ssa(chi - pi_p)), evaluated as arrays.
+    """
+    s = np.asarray(states_nd, dtype=float)
+    if s.ndim != 2 or s.shape[1] != STATE_SIZE:
+        raise ValueError(f"states_nd must have shape (n, {STATE_SIZE}), got {s.shape}")
+    rows = np.arange(manager.n) if idx is None else np.asarray(idx, dtype=np.int64)
+    err = manager.update(s[:, X], s[:, Y], rows)
+    chi = ssa(s[:, PSI] + np.arctan2(s[:, V], s[:, U]))
+    chi_e = ssa(chi - err["path_angle_rad"])
+    extras = [manager.next_turn_rad(rows, err["active_index"])
+              for name in spec.extras if name == "next_turn_rad"]
+    obs = build_observation(err["cross_track_error_L"], chi_e, err["distance_to_waypoint_L"],
+                            s[:, R], spec, *extras)
     return obs, err, chi_e

@@ -62,6 +62,29 @@ def course_over_ground_rad(psi_rad: float, u_nd: float, v_nd: float) -> float:
     return float(ssa(psi_rad + math.atan2(v_nd, u_nd)))
 
 
+def path_geometry(waypoints_L: np.ndarray, start_xy_L: Sequence[float], switch_radius_L: float,
+                  final_radius_L: float):
+    """Vertices (M+1, 2), angles pi_p (M,) [rad], lengths (M,) and circle radii (M,) [L].
+
+    The one check and set-up of a path for both managers. Raises ``PathError`` for an invalid
+    path and ``ValueError`` when a segment is not longer than its waypoint's circle of
+    acceptance (the circle would already hold the previous waypoint; Fossen's feasibility
+    criterion R < segment length).
+    """
+    wp = validate_waypoints(waypoints_L, start_xy_L=start_xy_L)
+    vertices = np.vstack((np.asarray(start_xy_L, dtype=float).reshape(1, 2), wp))
+    d = np.diff(vertices, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    radius = np.full(len(wp), float(switch_radius_L))
+    radius[-1] = float(final_radius_L)
+    bad = length <= radius
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"segment {i + 1} is {length[i]:.3g} L long, not longer than the "
+                         f"circle of acceptance {radius[i]:.3g} L of waypoint {i + 1}")
+    return vertices, ssa(np.arctan2(d[:, 1], d[:, 0])), length, radius     # angles in [-pi, pi)
+
+
 class WaypointManager:
     """Active segment, switching (circle of acceptance OR passing the normal) and errors.
 
@@ -88,21 +111,8 @@ class WaypointManager:
         than its waypoint's circle of acceptance (the circle would already hold the previous
         waypoint; Fossen's feasibility criterion R < segment length).
         """
-        wp = validate_waypoints(waypoints_L, start_xy_L=start_xy_L)
-        vertices = np.vstack((np.asarray(start_xy_L, dtype=float).reshape(1, 2), wp))
-        d = np.diff(vertices, axis=0)
-        length = np.hypot(d[:, 0], d[:, 1])
-        radius = np.full(len(wp), self.switch_radius_L)
-        radius[-1] = self.final_radius_L
-        bad = length <= radius
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ValueError(f"segment {i + 1} is {length[i]:.3g} L long, not longer than the "
-                             f"circle of acceptance {radius[i]:.3g} L of waypoint {i + 1}")
-        self._vertices = vertices
-        self._angle = ssa(np.arctan2(d[:, 1], d[:, 0]))      # in [-pi, pi)
-        self._length = length
-        self._radius = radius
+        self._vertices, self._angle, self._length, self._radius = path_geometry(
+            waypoints_L, start_xy_L, self.switch_radius_L, self.final_radius_L)
         self._k = 0
         self._finished = False
 
@@ -189,3 +199,109 @@ class WaypointManager:
         """Course error chi_e = ssa(chi - pi_p) [rad] w.r.t. the active segment (or ``pi_p``)."""
         pi_p = self.path_angle_rad if path_angle_rad is None else path_angle_rad
         return float(ssa(course_rad - pi_p))
+
+
+class BatchedWaypointManager:
+    """N independent :class:`WaypointManager` s as arrays: the same switching rule and errors,
+    one numpy pass for all ships (the batched training environment).
+
+    Ship i's path is set by ``reset(i, waypoints_L, start_xy_L)`` (the same checks as
+    ``WaypointManager.reset``, via :func:`path_geometry`); ``update(x_L, y_L)`` applies the
+    switching rule to every ship (or the rows ``idx``) and returns the errors as arrays.
+    Segment cosines and sines are taken once per path (``math.cos``, as the scalar manager).
+    """
+
+    def __init__(self, n: int, switch_radius_L: float = DEFAULT_SWITCH_RADIUS_L,
+                 final_radius_L: float = DEFAULT_FINAL_RADIUS_L, max_waypoints: int = 1) -> None:
+        WaypointManager(switch_radius_L, final_radius_L)          # validates the radii
+        self.n = int(n)
+        self.switch_radius_L = float(switch_radius_L)
+        self.final_radius_L = float(final_radius_L)
+        self._alloc(max(int(max_waypoints), 1))
+        self.n_waypoints = np.zeros(self.n, dtype=np.int64)
+        self.active_index = np.zeros(self.n, dtype=np.int64)
+        self.finished = np.zeros(self.n, dtype=bool)
+
+    def _alloc(self, m: int) -> None:
+        old = getattr(self, "_start", None)
+        self._m = m
+        shapes = {"_start": (self.n, m, 2), "_end": (self.n, m, 2), "_angle": (self.n, m),
+                  "_cos": (self.n, m), "_sin": (self.n, m), "_length": (self.n, m),
+                  "_radius": (self.n, m)}
+        for name, shape in shapes.items():
+            new = np.zeros(shape)
+            if old is not None:
+                prev = getattr(self, name)
+                new[:, :prev.shape[1]] = prev
+            setattr(self, name, new)
+
+    def reset(self, i: int, waypoints_L: np.ndarray, start_xy_L: Sequence[float]) -> None:
+        """Ship i: path start -> waypoints, wp_1 active (errors as ``WaypointManager.reset``)."""
+        vertices, angle, length, radius = path_geometry(
+            waypoints_L, start_xy_L, self.switch_radius_L, self.final_radius_L)
+        m = len(length)
+        if m > self._m:
+            self._alloc(m)
+        self._start[i, :m] = vertices[:-1]
+        self._end[i, :m] = vertices[1:]
+        self._angle[i, :m] = angle
+        self._cos[i, :m] = [math.cos(a) for a in angle]
+        self._sin[i, :m] = [math.sin(a) for a in angle]
+        self._length[i, :m] = length
+        self._radius[i, :m] = radius
+        self.n_waypoints[i] = m
+        self.active_index[i] = 0
+        self.finished[i] = False
+
+    def waypoints_L(self, i: int) -> np.ndarray:
+        """Ship i's waypoints (M, 2) [L] (a copy)."""
+        return self._end[i, :self.n_waypoints[i]].copy()
+
+    def _errors(self, rows: np.ndarray, k: np.ndarray, x_L: np.ndarray, y_L: np.ndarray):
+        dx = x_L - self._start[rows, k, 0]
+        dy = y_L - self._start[rows, k, 1]
+        c, s = self._cos[rows, k], self._sin[rows, k]
+        return (dx * c + dy * s, -dx * s + dy * c,
+                np.hypot(x_L - self._end[rows, k, 0], y_L - self._end[rows, k, 1]))
+
+    def update(self, x_L: np.ndarray, y_L: np.ndarray, idx: Optional[np.ndarray] = None
+               ) -> dict[str, np.ndarray]:
+        """Switching rule at positions (len(idx),) [L] of the ships ``idx`` (default all).
+
+        Returns arrays: ``active_index``, ``path_angle_rad``, ``cross_track_error_L``,
+        ``along_track_L``, ``segment_length_L``, ``distance_to_waypoint_L``, ``finished``,
+        ``switched`` (the fields of :class:`PathErrors`).
+        """
+        rows = np.arange(self.n) if idx is None else np.asarray(idx, dtype=np.int64)
+        x = np.asarray(x_L, dtype=float)
+        y = np.asarray(y_L, dtype=float)
+        if not (np.isfinite(x).all() and np.isfinite(y).all()):
+            raise ValueError("positions must be finite")
+        k = self.active_index[rows]
+        fin = self.finished[rows]
+        switched = np.zeros(len(rows), dtype=bool)
+        x_e, y_e, dist = self._errors(rows, k, x, y)
+        live = ~fin
+        while True:
+            hit = live & ((dist <= self._radius[rows, k]) | (x_e >= self._length[rows, k]))
+            if not hit.any():
+                break
+            last = k == self.n_waypoints[rows] - 1
+            fin = fin | (hit & last)
+            live = hit & ~last
+            k = np.where(live, k + 1, k)
+            switched |= live
+            x_e, y_e, dist = self._errors(rows, k, x, y)
+        self.active_index[rows] = k
+        self.finished[rows] = fin
+        return {"active_index": k, "path_angle_rad": self._angle[rows, k],
+                "cross_track_error_L": y_e, "along_track_L": x_e,
+                "segment_length_L": self._length[rows, k], "distance_to_waypoint_L": dist,
+                "finished": fin, "switched": switched}
+
+    def next_turn_rad(self, idx: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Heading change at the active waypoint k to the next segment [rad]; 0 on the last."""
+        has_next = k + 1 < self.n_waypoints[idx]
+        nxt = np.minimum(k + 1, self._m - 1)
+        turn = ssa(self._angle[idx, nxt] - self._angle[idx, k])
+        return np.where(has_next, turn, 0.0)

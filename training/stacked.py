@@ -1,0 +1,203 @@
+"""Stacked networks: K independent MLPs of one shape as batched matmuls, explicit backward.
+
+The learning core shared by the actor-critic learners (DDPG here; TD3 and SAC plug in the
+same way: twin critics are a stack of 2K, a Gaussian actor is an MLP with two outputs).
+
+- :class:`ParamStore`: one flat float32 tensor holding every stacked weight of a learner
+  (views by name), so that Adam and the Polyak update are one kernel each over all K seeds
+  and all networks (each element has its own Adam moments: K seeds in one store train
+  exactly as K separate optimisers would).
+- :class:`StackedMLP`: y = f(x W_1 + b_1) ... W_L + b_L per seed k, weights (K, in, out),
+  inputs (K, B, in), through ``torch.baddbmm``; ``backward`` is the vector-Jacobian product
+  written out (dW = h^T g, db = sum g, dh = g W^T, tanh' = 1 - h^2), with a choice of the rows
+  that feed the weight gradients and of the rows/columns whose input gradient is returned
+  (one critic pass serves the TD loss on (s, a) and the actor's dQ/da on (s, mu(s))).
+
+No autograd: the update is a fixed list of about 40 kernels whatever K is; at the paper's
+sizes (64x64, batch 32) torch's per-op overhead, not arithmetic, is the cost of an update.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import torch
+from torch import nn
+
+_ACTIVATIONS = ("tanh", "relu")
+
+
+class ParamStore:
+    """Named stacked tensors as views into one flat float32 tensor ``flat``."""
+
+    def __init__(self, shapes: dict[str, tuple[int, ...]]):
+        self.shapes = dict(shapes)
+        total = sum(math.prod(s) for s in self.shapes.values())
+        self.flat = torch.zeros(total)
+        self.views = self.views_of(self.flat)
+
+    def views_of(self, flat: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The named views of this layout into another flat tensor of the same size."""
+        out, off = {}, 0
+        for name, shape in self.shapes.items():
+            n = math.prod(shape)
+            out[name] = flat[off:off + n].view(shape)
+            off += n
+        return out
+
+    def like(self) -> "ParamStore":
+        """A zero store of the same layout (gradients, target networks)."""
+        return ParamStore(self.shapes)
+
+    def __getitem__(self, name: str) -> torch.Tensor:
+        return self.views[name]
+
+
+class StackedMLP:
+    """K MLPs ``sizes[0] -> ... -> sizes[-1]`` with ``activation`` between layers (none after
+    the last), weights in a :class:`ParamStore` under ``<name>.<layer>.w`` (K, in, out) and
+    ``<name>.<layer>.b`` (K, 1, out)."""
+
+    def __init__(self, name: str, sizes: Sequence[int], k: int, activation: str = "tanh"):
+        if activation not in _ACTIVATIONS:
+            raise ValueError(f"activation must be one of {_ACTIVATIONS}, got {activation!r}")
+        self.name = name
+        self.sizes = tuple(int(s) for s in sizes)
+        self.k = int(k)
+        self.activation = activation
+        self.n_layers = len(self.sizes) - 1
+
+    def shapes(self) -> dict[str, tuple[int, ...]]:
+        out = {}
+        for i in range(self.n_layers):
+            out[f"{self.name}.{i}.w"] = (self.k, self.sizes[i], self.sizes[i + 1])
+            out[f"{self.name}.{i}.b"] = (self.k, 1, self.sizes[i + 1])
+        return out
+
+    def bind(self, store: ParamStore) -> list[torch.Tensor]:
+        """[w_0, b_0, w_1, b_1, ...] views of this network in ``store``."""
+        return [store[n] for n in self.shapes()]
+
+    def load_linear(self, params: list[torch.Tensor], k: int, net: nn.Sequential) -> None:
+        """Copy the nn.Linear layers of ``net`` (torch layout W (out, in)) into seed k."""
+        linears = [m for m in net if isinstance(m, nn.Linear)]
+        for i, lin in enumerate(linears):
+            params[2 * i][k].copy_(lin.weight.detach().t())
+            params[2 * i + 1][k, 0].copy_(lin.bias.detach())
+
+    def to_linear(self, params: list[torch.Tensor], k: int, net: nn.Sequential) -> None:
+        """Copy seed k into the nn.Linear layers of ``net`` (the inverse of load_linear)."""
+        linears = [m for m in net if isinstance(m, nn.Linear)]
+        with torch.no_grad():
+            for i, lin in enumerate(linears):
+                lin.weight.copy_(params[2 * i][k].t())
+                lin.bias.copy_(params[2 * i + 1][k, 0])
+
+    def forward(self, params: list[torch.Tensor], x: torch.Tensor
+                ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """Output (K, B, out) and the layer inputs [x, h_1, ..., h_{L-1}] for ``backward``."""
+        acts = [x]
+        h = x
+        for i in range(self.n_layers):
+            z = _affine(h, params[2 * i], params[2 * i + 1])
+            if i < self.n_layers - 1:
+                h = torch.tanh(z) if self.activation == "tanh" else torch.relu(z)
+                acts.append(h)
+            else:
+                h = z
+        return h, acts
+
+    def _act_grad(self, g: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """g * f'(z) from the activation output h: tanh' = 1 - h^2, relu' = [h > 0]."""
+        if self.activation == "tanh":
+            return torch.addcmul(g, g, h * h, value=-1.0)
+        return g * (h > 0)
+
+    def backward(self, params: list[torch.Tensor], acts: list[torch.Tensor], g: torch.Tensor,
+                 grads: Optional[list[torch.Tensor]] = None, weight_rows: slice = slice(None),
+                 input_rows: Optional[slice] = None, input_cols: slice = slice(None)
+                 ) -> Optional[torch.Tensor]:
+        """Back-propagate dL/dy ``g`` (K, B, out).
+
+        Writes dL/dW, dL/db from the rows ``weight_rows`` of the batch into ``grads`` (same
+        order as ``params``; None: no weight gradients) and returns dL/dx of the rows
+        ``input_rows``, columns ``input_cols`` (None: no input gradient).
+        """
+        for i in reversed(range(self.n_layers)):
+            if i < self.n_layers - 1:
+                g = self._act_grad(g, acts[i + 1])
+            if grads is not None:
+                gi = g[:, weight_rows]
+                hi = acts[i][:, weight_rows]
+                if gi.shape[2] == 1:        # see _affine: no width-1 matmul
+                    torch.sum(hi * gi, dim=1, out=grads[2 * i].view(self.k, -1))
+                else:
+                    torch.bmm(hi.transpose(1, 2), gi, out=grads[2 * i])
+                torch.sum(gi, dim=1, keepdim=True, out=grads[2 * i + 1])
+            if i > 0:
+                g = torch.bmm(g, params[2 * i].transpose(1, 2))
+            elif input_rows is not None:
+                w = params[0][:, input_cols]
+                if w.shape[1] == 1:
+                    return (g[:, input_rows] * w).sum(dim=2, keepdim=True)
+                return torch.bmm(g[:, input_rows], w.transpose(1, 2))
+        return None
+
+
+def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """h w + b per seed, (K, B, in) x (K, in, out) + (K, 1, out).
+
+    A layer of width 1 (the Q and action outputs) is an element-wise product and a sum, not a
+    matmul: torch's CPU bmm takes another code path (another summation order) for a batch of
+    one than for a batch of K, so a lone seed would differ in the last bits from the same seed
+    in an ensemble; element-wise ops and reductions do not depend on K.
+    """
+    if w.shape[2] == 1:
+        return (h * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
+    return torch.baddbmm(b, h, w)
+
+
+def clip_grad_norm_per_seed(grads: list[torch.Tensor], max_norm: float) -> None:
+    """Scale each seed's gradients of one network so that their joint 2-norm <= max_norm."""
+    sq = sum(g.square().sum(dim=tuple(range(1, g.dim()))) for g in grads)
+    scale = (max_norm / (sq.sqrt() + 1e-6)).clamp_(max=1.0)
+    for g in grads:
+        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
+
+
+class FlatAdam:
+    """Adam (Kingma & Ba 2015) on one flat tensor, as ``torch.optim.Adam`` defines it (no
+    weight decay, no amsgrad), written with public in-place tensor ops: five kernels a step.
+
+    Why not ``torch.optim.Adam(fused=True)``: its Python bookkeeping (param groups, state
+    dicts, capturable checks) costs about 0.2 ms a step, a fifth of a whole DDPG update at the
+    paper's sizes. Element-wise, so K seeds in one flat tensor keep their own moments.
+    """
+
+    def __init__(self, param: torch.Tensor, grad: torch.Tensor, lr: float,
+                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
+        self.param, self.grad = param, grad
+        self.lr, self.betas, self.eps = float(lr), betas, float(eps)
+        self.exp_avg = torch.zeros_like(param)
+        self.exp_avg_sq = torch.zeros_like(param)
+        self.steps = 0
+
+    def step(self) -> None:
+        b1, b2 = self.betas
+        self.steps += 1
+        bc1 = 1.0 - b1 ** self.steps
+        bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
+        self.exp_avg.lerp_(self.grad, 1.0 - b1)
+        self.exp_avg_sq.mul_(b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
+        denom = (self.exp_avg_sq.sqrt() / bc2_sqrt).add_(self.eps)
+        self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
+
+    def state_dict(self) -> dict:
+        return {"exp_avg": self.exp_avg.clone(), "exp_avg_sq": self.exp_avg_sq.clone(),
+                "steps": self.steps}
+
+    def load_state_dict(self, sd: dict) -> None:
+        self.exp_avg.copy_(sd["exp_avg"])
+        self.exp_avg_sq.copy_(sd["exp_avg_sq"])
+        self.steps = int(sd["steps"])
