@@ -13,8 +13,12 @@ transitions (SB3: ``train_freq=10, gradient_steps=1``). One torch thread for bot
 gradient step per transition), reported as ``sb3_stock_steps_per_s``.
 
 Prints ``{"ours_steps_per_s", "sb3_steps_per_s", "ratio", "full_run_estimate_s", ...}``;
-``full_run_estimate_s`` = total_steps of the config / ours_steps_per_s (training only; the
-validation passes of a real run add a little).
+``full_run_estimate_s`` = total_steps of the config / ours_steps_per_s (the training loop
+only; the validation passes and the final plot of a real run add a little).
+``ensemble``: ``--ensemble-k`` seeds (default 8) trained at once on stacked networks for
+``--steps`` transitions each; ``steps_per_s_per_seed`` is each seed's throughput,
+``ratio_vs_single`` = k x steps_per_s_per_seed / ours_steps_per_s (seeds trained per unit of
+time, against one seed alone; target >= 4 for k = 8).
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -41,15 +45,22 @@ from training.env import ShipWaypointEnv
 from training.train import REPO_ROOT, Trainer
 
 
-def bench_ours(cfg, steps: int) -> float:
-    """Env steps per second of our trainer (no validation, no checkpoints)."""
+def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> float:
+    """Env steps per second and per seed of our trainer: the training loop (act, step, store,
+    update, log rows every log interval), no validation, no checkpoints, no final plot."""
     cfg.total_steps = steps
     cfg.validation.start_after_steps = 10 * steps + 1
     cfg.checkpoint_interval_steps = 0
     with tempfile.TemporaryDirectory() as d:
-        tr = Trainer(cfg, Path(d), progress=False)
+        tr = Trainer(cfg, Path(d), progress=False, seeds=seeds)
         t0 = time.perf_counter()
-        tr.run()
+        last_log = 0
+        while tr.env_steps < steps:
+            tr.collect()
+            tr.learn()
+            if tr.env_steps - last_log >= cfg.log_interval_steps:
+                tr.log_rows(0.0, 1.0, 0, None)
+                last_log = tr.env_steps
         return tr.env_steps / (time.perf_counter() - t0)
 
 
@@ -80,6 +91,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/ddpg_paper.yaml"))
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--ensemble-k", type=int, default=8,
+                    help="seeds of the ensemble timing (0: skip it)")
     ap.add_argument("--sb3-stock", action="store_true",
                     help="also time SB3 with train_freq=1, gradient_steps=1")
     args = ap.parse_args(argv)
@@ -100,6 +113,12 @@ def main(argv: Optional[list[str]] = None) -> int:
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
            "config": str(args.config)}
+    if args.ensemble_k > 0:
+        k = args.ensemble_k
+        per_seed = bench_ours(load_config(args.config), args.steps, seeds=list(range(k)))
+        out["ensemble"] = {"k": k, "steps_per_s_per_seed": round(per_seed, 1),
+                           "total_steps_per_s": round(k * per_seed, 1),
+                           "ratio_vs_single": round(k * per_seed / ours, 2)}
     if args.sb3_stock:
         stock = bench_sb3(cfg, args.steps, 1, 1)
         out["sb3_stock_steps_per_s"] = round(stock, 1)

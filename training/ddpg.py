@@ -114,8 +114,8 @@ class ReplayBuffer:
     def sample(self, batch_size: int, generators: Sequence[torch.Generator]):
         """(obs, action, reward, next_obs, terminated), each (K, batch, .); seed k's rows drawn
         uniformly from its own buffer with its own generator."""
-        idx = torch.stack([torch.randint(0, self.size, (batch_size,), generator=g)
-                           for g in generators])
+        idx = _stack([torch.randint(0, self.size, (batch_size,), generator=g)
+                      for g in generators])
         d = self.data.view(-1, self.data.shape[2]).index_select(
             0, (idx + self._offsets).view(-1)).view(self.k, batch_size, -1)
         o = self.obs_size
@@ -129,6 +129,11 @@ class ReplayBuffer:
         n = int(sd["size"])
         self.data[:, :n] = sd["data"]
         self.pos, self.size = int(sd["pos"]), n
+
+
+def _stack(tensors: list[torch.Tensor]) -> torch.Tensor:
+    """torch.stack, without the copy for one tensor."""
+    return tensors[0].unsqueeze(0) if len(tensors) == 1 else torch.stack(tensors)
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -223,7 +228,7 @@ class DDPGLearner:
         pre, _ = self.actor_net.forward(self._pa, x)
         a = torch.tanh(pre)
         if explore and c.noise_sigma_rad > 0:
-            noise = torch.stack([torch.randn(a.shape[1:], generator=g) for g in self.generators])
+            noise = _stack([torch.randn(a.shape[1:], generator=g) for g in self.generators])
             a = a + (c.noise_mu_rad / c.action_scale_rad + c.noise_sigma_action * noise)
             a = a.clamp_(-1.0, 1.0)
         return a.reshape(-1, 1), pre.reshape(-1, 1)

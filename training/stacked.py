@@ -181,6 +181,7 @@ class FlatAdam:
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = torch.zeros_like(param)
         self.exp_avg_sq = torch.zeros_like(param)
+        self._denom = torch.zeros_like(param)
         self.steps = 0
 
     def step(self) -> None:
@@ -190,7 +191,7 @@ class FlatAdam:
         bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
         self.exp_avg.lerp_(self.grad, 1.0 - b1)
         self.exp_avg_sq.mul_(b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
-        denom = (self.exp_avg_sq.sqrt() / bc2_sqrt).add_(self.eps)
+        denom = torch.sqrt(self.exp_avg_sq, out=self._denom).div_(bc2_sqrt).add_(self.eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
 
     def state_dict(self) -> dict:

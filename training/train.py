@@ -91,6 +91,15 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
     return meta
 
 
+def use_one_core() -> None:
+    """One torch thread and one numba thread: a trainer keeps to one core (seeded runs are
+    deterministic; an ensemble's 128 ships would otherwise start numba's parallel pool, whose
+    spinning threads slow torch's kernels on a busy machine; a sweep runs a trial per core)."""
+    import numba
+    torch.set_num_threads(1)
+    numba.set_num_threads(1)
+
+
 class CsvLog:
     """``log.csv`` of one run: the header once, then one appended line per row."""
 
@@ -248,7 +257,7 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool = True,
                  seeds: Optional[Sequence[int]] = None,
                  run_dirs: Optional[Sequence[Path]] = None):
-        torch.set_num_threads(1)
+        use_one_core()
         self.cfg = cfg
         self.seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
         if len(set(self.seeds)) != len(self.seeds) or not self.seeds:
