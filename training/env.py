@@ -28,13 +28,15 @@ decision steps without either.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
 
-from kcs_drl_agent.observation import OBSERVATION_NAMES, ObservationSpec, observe_batch
+from kcs_drl_agent.action import ActionSpec
+from kcs_drl_agent.observation import (OBSERVATION_NAMES, Disturbance, ObservationSpec,
+                                      observe_batch)
 from kcs_guidance.waypoints import BatchedWaypointManager
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y, ModelDomainError, initial_state, step_nd
@@ -77,16 +79,36 @@ class EnvConfig:
     # r3 = -d / 4 with d the distance to the active waypoint (paper) or, "goal_along_path",
     # that plus the length of the path after it (no jump in r3 when a waypoint switches)
     distance_reward_to: str = "waypoint"
+    # corners of varied sharpness (not in the paper): with min_turn_deg > 0 each turn of a
+    # multi-waypoint episode is U(min_turn_deg, max_turn_deg) to a random side; 0 = U(-max, max)
+    min_turn_deg: float = 0.0
+    # action options (kcs_drl_agent.action): "absolute" (paper) or "residual" on PD-ILOS
+    # (residual_pd_ilos: PDILOSConfig fields of the base, {} = paper) with the correction
+    # bounded by residual_limit_deg; the rudder penalties price delta_c / 35 deg either way
+    action_mode: str = "absolute"
+    residual_limit_deg: float = 10.0
+    residual_pd_ilos: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.observation_scale = tuple(float(s) for s in self.observation_scale)
         self.observation_names = tuple(self.observation_names)
-        ObservationSpec(scale=self.observation_scale, names=self.observation_names)  # validates
+        try:
+            ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+        except ValueError as exc:
+            raise ValueError(f"EnvConfig observation_names/observation_scale: {exc}") from None
         if self.episode_waypoints < 1 or not (0 < self.segment_min_L <= self.segment_max_L):
             raise ValueError("EnvConfig: need episode_waypoints >= 1 and 0 < segment_min_L <= "
                              "segment_max_L")
         if self.episode_waypoints > 1 and self.segment_min_L <= self.switch_radius_L:
             raise ValueError("EnvConfig: segments must be longer than switch_radius_L")
+        try:
+            ActionSpec(mode=self.action_mode, residual_limit_deg=self.residual_limit_deg,
+                       pd_ilos=self.residual_pd_ilos)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"EnvConfig action_mode/residual_limit_deg/residual_pd_ilos: "
+                             f"{exc}") from None
+        if not (0.0 <= self.min_turn_deg <= self.max_turn_deg):
+            raise ValueError("EnvConfig: need 0 <= min_turn_deg <= max_turn_deg")
         if self.distance_reward_to not in ("waypoint", "goal_along_path"):
             raise ValueError("EnvConfig: distance_reward_to must be 'waypoint' or "
                              "'goal_along_path'")
@@ -103,6 +125,16 @@ class EnvConfig:
     @property
     def observation_spec(self) -> ObservationSpec:
         return ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+
+    @property
+    def action_spec(self) -> ActionSpec:
+        return ActionSpec(mode=self.action_mode, residual_limit_deg=self.residual_limit_deg,
+                          pd_ilos=self.residual_pd_ilos)
+
+    @property
+    def disturbance(self) -> Disturbance:
+        """What the observation's onboard disturbance components see (the episode's wind)."""
+        return Disturbance(wind_speed_nd=self.wind_speed_nd, wind_to_rad=self.wind_to_rad)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -121,11 +153,13 @@ def paper_reward(cross_track_error_L, course_error_rad, distance_to_waypoint_L):
 
 def random_turning_path(rng: np.random.Generator, start_xy_L: np.ndarray, heading_rad: float,
                         n_segments: int, segment_min_L: float, segment_max_L: float,
-                        max_turn_deg: float, turn_first: bool = True) -> np.ndarray:
+                        max_turn_deg: float, turn_first: bool = True,
+                        min_turn_deg: float = 0.0) -> np.ndarray:
     """Waypoints (n_segments, 2) [L, NED] of a random polyline from ``start_xy_L``.
 
-    Each segment turns by U(-max_turn_deg, max_turn_deg) from the previous heading (the first
-    one too unless ``turn_first`` is False, then it keeps ``heading_rad``) and is
+    Each segment turns by U(-max_turn_deg, max_turn_deg) from the previous heading (with
+    ``min_turn_deg`` > 0: U(min_turn_deg, max_turn_deg) to a random side) (the first one too
+    unless ``turn_first`` is False, then it keeps ``heading_rad``) and is
     U(segment_min_L, segment_max_L) long; draws in that order (turn, then length). The one
     generator of random multi-waypoint paths: the multi-waypoint MDP episodes here and the
     validation paths (training/validation.py).
@@ -134,7 +168,10 @@ def random_turning_path(rng: np.random.Generator, start_xy_L: np.ndarray, headin
     p = np.asarray(start_xy_L, dtype=float).reshape(2)
     out = []
     for j in range(int(n_segments)):
-        if turn_first or j > 0:
+        if (turn_first or j > 0) and min_turn_deg > 0:
+            heading += math.radians(rng.uniform(min_turn_deg, max_turn_deg)
+                                    * rng.choice((-1.0, 1.0)))
+        elif turn_first or j > 0:
             heading += math.radians(rng.uniform(-max_turn_deg, max_turn_deg))
         length = rng.uniform(segment_min_L, segment_max_L)
         p = p + length * np.array([math.cos(heading), math.sin(heading)])
@@ -185,6 +222,16 @@ class BatchedShipEnv:
         self.obs = np.zeros((self.n, self.spec.size), dtype=np.float32)
         self.d_wp = np.zeros(self.n)
         self.chi_e = np.zeros(self.n)
+        self.action_spec = cfg.action_spec
+        self.bases = [self.action_spec.base_controller() for _ in range(self.n)]
+
+    def rudder_rad(self, a: np.ndarray) -> np.ndarray:
+        """Hook: rudder commands (N,) [rad] from normalised actions (N,), the agent's
+        ``ActionSpec`` (residual mode: each ship's PD-ILOS on its current state)."""
+        if not self.action_spec.residual:
+            return a * RUDDER_LIMIT_RAD
+        base = np.array([b.act(self.states[i], self.cfg.dt_nd) for i, b in enumerate(self.bases)])
+        return self.action_spec.rudder_rad(a, base)
 
     @property
     def rng(self) -> np.random.Generator:
@@ -206,7 +253,7 @@ class BatchedShipEnv:
         goal = self.sample_goal(group)
         rest = random_turning_path(self.rngs[group], goal, math.atan2(goal[1], goal[0]),
                                    c.episode_waypoints - 1, c.segment_min_L, c.segment_max_L,
-                                   c.max_turn_deg)
+                                   c.max_turn_deg, min_turn_deg=c.min_turn_deg)
         return np.vstack((goal.reshape(1, 2), rest))
 
     def reset_ship(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
@@ -223,6 +270,8 @@ class BatchedShipEnv:
         self.steps[i] = 0
         self.prev_action[i] = 0.0
         self.episode_return[i] = 0.0
+        if self.bases[i] is not None:
+            self.bases[i].reset(path, self.states[i])
         self._observe_rows(np.array([i]))
 
     def _set_path(self, i: int, path: np.ndarray) -> None:
@@ -237,8 +286,11 @@ class BatchedShipEnv:
         self.manager.reset(i, path, (0.0, 0.0))
 
     def _observe_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
-        """Observation of ships ``rows`` into ``self.obs`` (switching applied); the errors."""
-        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows)
+        """Hook: observation of ships ``rows`` into ``self.obs`` (switching applied) from the
+        agent's observation function with the config's options (``observe_batch``, the
+        episode's disturbance); returns the path errors."""
+        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows,
+                                        self.cfg.disturbance)
         self.obs[rows] = obs
         self.d_wp[rows] = err["distance_to_waypoint_L"]
         self.chi_e[rows] = chi_e
@@ -267,7 +319,8 @@ class BatchedShipEnv:
         return bad
 
     def _reward(self, a: np.ndarray, err: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. (5-6) with the options, on the state after the step; (reward, success)."""
+        """Eq. (5-6) with the options, on the state after the step; (reward, success).
+        ``a``: the rudder command / 35 deg (what the rudder penalties price)."""
         c = self.cfg
         rows = np.arange(self.n)
         k = err["active_index"]
@@ -302,7 +355,9 @@ class BatchedShipEnv:
     def step(self, actions: np.ndarray):
         """Apply normalised actions (N,) or (N, 1) in [-1, 1]; see the class docstring."""
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n), -1.0, 1.0)
-        delta_c = a * RUDDER_LIMIT_RAD
+        delta_c = self.rudder_rad(a)
+        if self.action_spec.residual:       # the penalties price the rudder, not the correction
+            a = delta_c / RUDDER_LIMIT_RAD
         bad = self._advance(delta_c)
         self.steps += 1
         err = self._observe_rows(np.arange(self.n))

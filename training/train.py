@@ -42,7 +42,7 @@ from training.ddpg import DDPGLearner, NonFiniteLossError
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
-from training.validation import mdp_success_rate, run_paths, validation_paths
+from training.validation import is_better_snapshot, mdp_success_rate, run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CSV_FIELDS = ("env_steps", "episodes", "return_mean100", "success_rate100", "missed_rate100",
@@ -204,10 +204,7 @@ class SeedRun:
     def select(self, actor: torch.nn.Module, res: dict[str, Any], n_paths: int) -> bool:
         """Snapshot and selection rule of the validation ``res``; True if it is the new best."""
         v = self.cfg.validation
-        qualifies = res["success_rate"] >= v.min_success
-        key = (-res["n_completed"], res["rms_cte_L"])
-        better = qualifies and (self.best is None
-                                or key < (-self.best["n_completed"], self.best["rms_cte_L"]))
+        better = is_better_snapshot(res, self.best, v)
         if v.keep_snapshots:
             save_policy(actor, self.run_dir / "snapshots" / f"step_{res['env_steps']:08d}",
                         policy_metadata(self.cfg, {"training": {"seed": self.cfg.seed,

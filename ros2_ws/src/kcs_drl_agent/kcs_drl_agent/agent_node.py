@@ -24,7 +24,6 @@ from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
                                 run_node)
 
-TOPIC_AGENT_STATUS = '/kcs/agent/status'
 
 PARAMS = [
     ParamSpec('model', '', 'Policy metadata file (<name>.json beside <name>.safetensors); '
@@ -33,6 +32,12 @@ PARAMS = [
               'Hold time of each command; equals the simulator step_period_s [s]', 0.01, 600.0),
     ParamSpec('switch_radius_L', 0.0, 'Circle of acceptance of intermediate waypoints [L]; '
               '0 = the value in the policy metadata', 0.0, 100.0, read_only=True),
+    ParamSpec('observation', '', 'Observation components the agent is configured for, comma '
+              'separated (kcs_drl_agent.observation names); a policy with others is refused; '
+              'empty = the policy\'s', read_only=True),
+    ParamSpec('action_mode', '', 'Action option the agent is configured for (absolute, '
+              'residual); a policy with another is refused; empty = the policy\'s',
+              choices=['', 'absolute', 'residual'], read_only=True),
     ParamSpec('source', 'ddpg', 'Source name written into each RudderCommand', read_only=True,
               check=lambda v: None if v.strip() else 'must not be empty'),
 ]
@@ -47,12 +52,16 @@ class AgentNode(Node):
         self._p = p
         path = p['model'] or str(default_policy_path())
         kwargs = {'switch_radius_L': p['switch_radius_L']} if p['switch_radius_L'] > 0 else {}
+        if p['observation'].strip():
+            kwargs['observation_names'] = tuple(n.strip() for n in p['observation'].split(','))
+        if p['action_mode']:
+            kwargs['action_mode'] = p['action_mode']
         try:
             self.controller = DDPGController.from_file(path, **kwargs)
         except (PolicyLoadError, OSError, ValueError) as exc:
             raise StartupError(f"invalid parameter 'model': cannot load policy: {exc}") from None
         self.pub = self.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
-        self.pub_status = self.create_publisher(GuidanceStatus, TOPIC_AGENT_STATUS,
+        self.pub_status = self.create_publisher(GuidanceStatus, m.TOPIC_AGENT_STATUS,
                                                 QOS_HISTORY)
         self.create_subscription(WaypointPath, m.TOPIC_PATH, self._on_path, QOS_LATCHED)
         self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)

@@ -299,6 +299,11 @@ class BatchedWaypointManager:
                 "segment_length_L": self._length[rows, k], "distance_to_waypoint_L": dist,
                 "finished": fin, "switched": switched}
 
+    def next_segment_length_L(self, idx: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Length of the segment after the active waypoint k [L]; 0 on the last one."""
+        has_next = k + 1 < self.n_waypoints[idx]
+        return np.where(has_next, self._length[idx, np.minimum(k + 1, self._m - 1)], 0.0)
+
     def next_turn_rad(self, idx: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Heading change at the active waypoint k to the next segment [rad]; 0 on the last."""
         has_next = k + 1 < self.n_waypoints[idx]
