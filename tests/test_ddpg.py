@@ -174,7 +174,13 @@ def test_replay_buffer_is_fifo():
 def test_config_refuses_unknown_keys(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("ddpg:\n  learning_rat: 0.001\n")
-    with pytest.raises(ConfigError, match=r"bad.yaml \[ddpg\].*learning_rat"):
+    with pytest.raises(ConfigError, match=r"bad.yaml: field 'ddpg.learning_rat': unknown key "
+                                          r"\(allowed: learning_rate, "):
         load_config(p)
-    with pytest.raises(ConfigError, match="gamma"):
+    with pytest.raises(ConfigError, match=r"field 'ddpg': DDPGConfig: invalid value.*gamma"):
         config_from_dict({"ddpg": {"gamma": 1.5}})
+    with pytest.raises(ConfigError, match=r"field 'ddpg.batch_size': must be an integer, got 'x'"):
+        config_from_dict({"ddpg": {"batch_size": "x"}})
+    p.write_text("seed: 1\nseed: 2\n")
+    with pytest.raises(ConfigError, match="duplicate key"):
+        load_config(p)

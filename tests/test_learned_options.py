@@ -138,9 +138,9 @@ def test_unknown_option_names_are_refused_with_the_field(tmp_path):
         ActionSpec(mode="delta")
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['gain'\]"):
         ActionSpec.from_dict({"mode": "residual", "gain": 2})
-    with pytest.raises(ConfigError, match=r"\[env\].*action_mode.*unknown 'delta'"):
+    with pytest.raises(ConfigError, match=r"field 'env'.*action_mode.*unknown 'delta'"):
         config_from_dict({"env": {"action_mode": "delta"}}, "x.yaml")
-    with pytest.raises(ConfigError, match=r"\[env\].*observation_names.*sonar"):
+    with pytest.raises(ConfigError, match=r"field 'env'.*observation_names.*sonar"):
         config_from_dict({"env": {"observation_names": list(OBSERVATION_NAMES) + ["sonar"],
                                   "observation_scale": [1.0] * 5}}, "x.yaml")
     save_policy(Actor(4), tmp_path / "p", {"observation": ObservationSpec().to_dict(),

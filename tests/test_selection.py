@@ -30,7 +30,7 @@ def test_error_and_effort_prices_rudder_in_path_error():
 
 
 def test_unknown_rule_or_bad_weight_is_refused_naming_the_field():
-    with pytest.raises(ConfigError, match=r"\[validation\]: selection_rule: unknown 'best'"):
+    with pytest.raises(ConfigError, match=r"f.yaml: field 'validation.selection_rule': unknown 'best'"):
         config_from_dict({"validation": {"selection_rule": "best"}}, "f.yaml")
     with pytest.raises(ConfigError, match="selection_rudder_weight_L_per_deg"):
         config_from_dict({"validation": {"selection_rudder_weight_L_per_deg": -1}}, "f.yaml")

@@ -14,7 +14,9 @@ gradient step per transition), reported as ``sb3_stock_steps_per_s``.
 
 Prints ``{"ours_steps_per_s", "sb3_steps_per_s", "ratio", "full_run_estimate_s", ...}``;
 ``full_run_estimate_s`` = total_steps of the config / ours_steps_per_s (the training loop
-only; the validation passes and the final plot of a real run add a little).
+only; the validation passes and the final plot of a real run add a little);
+``full_run_estimate_cpu_s`` the same from this process's CPU time (one thread: the wall time
+on an otherwise idle core; on a shared machine the wall figure also holds the waits).
 ``ensemble``: ``--ensemble-k`` seeds (default 8) trained at once on stacked networks for
 ``--steps`` transitions each; ``steps_per_s_per_seed`` is each seed's throughput,
 ``ratio_vs_single`` = k x steps_per_s_per_seed / ours_steps_per_s (seeds trained per unit of
@@ -45,15 +47,16 @@ from training.env import ShipWaypointEnv
 from training.train import REPO_ROOT, Trainer
 
 
-def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> float:
+def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> tuple[float, float]:
     """Env steps per second and per seed of our trainer: the training loop (act, step, store,
-    update, log rows every log interval), no validation, no checkpoints, no final plot."""
+    update, log rows every log interval), no validation, no checkpoints, no final plot.
+    Returns (per wall second, per CPU second of this process)."""
     cfg.total_steps = steps
     cfg.validation.start_after_steps = 10 * steps + 1
     cfg.checkpoint_interval_steps = 0
     with tempfile.TemporaryDirectory() as d:
         tr = Trainer(cfg, Path(d), progress=False, seeds=seeds)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         last_log = 0
         while tr.env_steps < steps:
             tr.collect()
@@ -61,7 +64,8 @@ def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> float:
             if tr.env_steps - last_log >= cfg.log_interval_steps:
                 tr.log_rows(0.0, 1.0, 0, None)
                 last_log = tr.env_steps
-        return tr.env_steps / (time.perf_counter() - t0)
+        return (tr.env_steps / (time.perf_counter() - t0),
+                tr.env_steps / (time.process_time() - c0))
 
 
 def bench_sb3(cfg, steps: int, train_freq: int, gradient_steps: int) -> float:
@@ -105,17 +109,18 @@ def main(argv: Optional[list[str]] = None) -> int:
         print("stable-baselines3 is not installed: pip install stable-baselines3==2.9.2 "
               "(requirements/bench.lock)", file=sys.stderr)
         return 1
-    ours = bench_ours(load_config(args.config), args.steps)
+    ours, ours_cpu = bench_ours(load_config(args.config), args.steps)
     d = cfg.ddpg
     sb3 = bench_sb3(cfg, args.steps, d.train_every_transitions, d.gradient_steps)
     out = {"ours_steps_per_s": round(ours, 1), "sb3_steps_per_s": round(sb3, 1),
            "ratio": round(ours / sb3, 2), "full_run_estimate_s": round(full / ours, 1),
+           "full_run_estimate_cpu_s": round(full / ours_cpu, 1),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
            "config": str(args.config)}
     if args.ensemble_k > 0:
         k = args.ensemble_k
-        per_seed = bench_ours(load_config(args.config), args.steps, seeds=list(range(k)))
+        per_seed, _ = bench_ours(load_config(args.config), args.steps, seeds=list(range(k)))
         out["ensemble"] = {"k": k, "steps_per_s_per_seed": round(per_seed, 1),
                            "total_steps_per_s": round(k * per_seed, 1),
                            "ratio_vs_single": round(k * per_seed / ours, 2)}

@@ -3,25 +3,26 @@
 A config file (``training/configs/*.yaml``) has the sections ``env`` (:class:`env.EnvConfig`),
 ``ddpg`` (:class:`ddpg.DDPGConfig`), ``validation`` (:class:`ValidationConfig`),
 ``controller`` (:class:`ControllerConfig`) and the run keys of :class:`TrainConfig`. Missing
-keys take the defaults (the paper's values); an unknown key is an error naming the file.
+keys take the defaults (the paper's values). Read and checked the project's one way
+(``kcs_sim.config_io``: size limit, no key twice, pydantic for keys and types); an unknown key,
+a wrong type or a value the dataclass refuses is a ``ConfigError`` "file: field 'x.y': problem".
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from kcs_sim.config_io import ConfigError, read_yaml_file, validate
 
 from training.ddpg import DDPGConfig
 from training.env import EnvConfig
 
 
-class ConfigError(ValueError):
-    """A config file that cannot be used; the message names the file and the key."""
 
 
 @dataclass
@@ -98,44 +99,61 @@ class TrainConfig:
 
 _SECTIONS = {"env": EnvConfig, "ddpg": DDPGConfig, "validation": ValidationConfig,
              "controller": ControllerConfig}
+MAX_CONFIG_BYTES = 256 * 1024      #: largest training config file read [bytes]
 
 
-def _build(cls, data: dict[str, Any], where: str):
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(names)}")
-    try:
-        return cls(**data)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
+def _field_types(cls) -> dict[str, tuple[Any, Any]]:
+    """(type, default) of each dataclass field, for the pydantic model of a section."""
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        out[f.name] = (hints[f.name], default)
+    return out
+
+
+def _file_model():
+    """The pydantic model of a config file: the dataclasses' fields and types, no other key
+    (the dataclasses stay the one definition; their ``__post_init__`` checks the values)."""
+    from pydantic import ConfigDict, create_model
+
+    cfg = ConfigDict(extra="forbid")
+    sections = {name: create_model(cls.__name__ + "Section", __config__=cfg,
+                                   **_field_types(cls)) for name, cls in _SECTIONS.items()}
+    top = {k: v for k, v in _field_types(TrainConfig).items() if k not in _SECTIONS}
+    top.update({name: (model, model()) for name, model in sections.items()})
+    return create_model("TrainConfigFile", __config__=cfg, **top)
+
+
+def _value_error(source: str, section: str, cls, text: str) -> ConfigError:
+    """A dataclass's refusal as a ConfigError; "field: problem" names the field itself."""
+    head, _, rest = text.partition(": ")
+    if rest and head in {f.name for f in dataclasses.fields(cls)}:
+        return ConfigError(source, f"{section}.{head}", rest)
+    return ConfigError(source, section, text)
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> TrainConfig:
-    """TrainConfig from a nested dict (as read from YAML)."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: top level must be a mapping")
-    top = {}
-    for key, value in data.items():
-        if key in _SECTIONS:
-            if not isinstance(value, dict):
-                raise ConfigError(f"{source}: section '{key}' must be a mapping")
-            top[key] = _build(_SECTIONS[key], value, f"{source} [{key}]")
-        else:
-            top[key] = value
-    return _build(TrainConfig, top, source)
+    """TrainConfig from a nested dict (as read from YAML); ConfigError ``file: field:
+    problem`` (``kcs_sim.config_io``) for an unknown key, a wrong type or a bad value."""
+    parsed = validate(_file_model(), {} if data is None else data, source)
+    values = parsed.model_dump()
+    sections = {}
+    for name, cls in _SECTIONS.items():
+        try:
+            sections[name] = cls(**values.pop(name))
+        except (TypeError, ValueError) as exc:
+            raise _value_error(source, name, cls, str(exc)) from None
+    try:
+        return TrainConfig(**values, **sections)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(source, "<top level>", str(exc)) from None
 
 
 def load_config(path: str | Path) -> TrainConfig:
-    """Read a YAML config file; raise ConfigError naming the file on any problem."""
-    p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"{p}: cannot read config ({exc})") from exc
-    return config_from_dict(data, str(p))
+    """Read a YAML config file (at most MAX_CONFIG_BYTES, no key twice); ConfigError naming
+    the file, the field and the problem."""
+    return config_from_dict(read_yaml_file(path, MAX_CONFIG_BYTES), str(path))
 
 
 def noise_sigma_deg(cfg: TrainConfig) -> float:
