@@ -23,17 +23,17 @@ def _write(tmp_path, text, name="s.yaml"):
 
 
 @pytest.mark.parametrize("text, field", [
-    ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\nsedes: [1]\n", "sedes: unknown key"),
-    ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\ngrid: {}\n", "grid: must be a non-empty"),
+    ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\nsedes: [1]\n", "field 'sedes': unknown key"),
+    ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\ngrid: {}\n", "field 'grid': Dictionary should have at least 1 item"),
     ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\ngrid: {env.goal_reward: []}\n",
-     "grid.env.goal_reward: must be a non-empty list"),
-    ("base: training/configs/ddpg_paper.yaml\nseeds: [0, one]\n", r"seeds\[1\]: 'one' is not an integer"),
-    ("base: training/configs/ddpg_paper.yaml\nseeds: []\n", "seeds: must be a non-empty list"),
+     "field 'grid.env.goal_reward': List should have at least 1 item"),
+    ("base: training/configs/ddpg_paper.yaml\nseeds: [0, one]\n", r"field 'seeds\[1\]': must be an integer, got 'one'"),
+    ("base: training/configs/ddpg_paper.yaml\nseeds: []\n", "field 'seeds': List should have at least 1 item"),
     ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\nset: {env.goal_rewrd: 1}\n",
-     "env.goal_rewrd: unknown config key"),
+     "field 'set.env.goal_rewrd': unknown config key"),
     ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\nconfigs: [{name: a, set: {ddpg.gamma: 1.5}}]\n",
-     r"config a \[ddpg\].*gamma"),
-    ("base: training/configs/nope.yaml\nseeds: [0]\n", "base: .*nope.yaml: cannot read"),
+     r"config a: field 'ddpg': .*gamma"),
+    ("base: training/configs/nope.yaml\nseeds: [0]\n", "field 'base': .*nope.yaml.*cannot read"),
 ])
 def test_bad_sweep_file_is_refused_with_the_field_named(tmp_path, text, field):
     p = _write(tmp_path, text)

@@ -58,17 +58,12 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
-import yaml
-
-from training.config import ConfigError, config_from_dict
+from kcs_sim.config_io import ConfigError, read_yaml_file, validate
+from training.config import config_from_dict, load_config
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MAX_SWEEP_FILE_BYTES = 256 * 1024
-_KEYS = {"name", "base", "seeds", "seeds_per_trial", "total_steps", "set", "configs", "grid"}
-
-
-class SweepError(ValueError):
-    """A sweep file that cannot be run; the message names the file and the field."""
+SweepError = ConfigError          #: a sweep file that cannot be run (file, field, problem)
 
 
 @dataclasses.dataclass
@@ -96,59 +91,44 @@ class Sweep:
 
 
 # -- the sweep file --------------------------------------------------------------------------
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        if path.stat().st_size > MAX_SWEEP_FILE_BYTES:
-            raise SweepError(f"{path}: larger than {MAX_SWEEP_FILE_BYTES} bytes")
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SweepError(f"{path}: cannot read sweep file ({exc})") from exc
-    if not isinstance(data, dict):
-        raise SweepError(f"{path}: top level must be a mapping")
-    unknown = sorted(set(data) - _KEYS)
-    if unknown:
-        raise SweepError(f"{path}: {unknown[0]}: unknown key; allowed: {sorted(_KEYS)}")
-    return data
+def _file_model():
+    """The pydantic model of a sweep file (strict: a seed must be an integer, not text)."""
+    from typing import Annotated, List
+    from pydantic import BaseModel, ConfigDict, Field
+
+    class ConfigEntry(BaseModel):
+        model_config = ConfigDict(extra="forbid", strict=True)
+        name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$")]
+        set: dict[str, Any] = {}
+
+    class SweepFile(BaseModel):
+        model_config = ConfigDict(extra="forbid", strict=True)
+        name: Optional[Annotated[str, Field(min_length=1)]] = None
+        base: str
+        seeds: Annotated[List[int], Field(min_length=1)]
+        seeds_per_trial: Annotated[int, Field(ge=1)] = 1
+        total_steps: Optional[int] = None
+        set: dict[str, Any] = {}
+        configs: Annotated[List[ConfigEntry], Field(min_length=1)] = [ConfigEntry(name="base")]
+        grid: Optional[Annotated[dict[str, Annotated[List[Any], Field(min_length=1)]],
+                                 Field(min_length=1)]] = None
+
+    return SweepFile
 
 
-def _int_list(src: str, field: str, value: Any) -> list[int]:
-    if not isinstance(value, list) or not value:
-        raise SweepError(f"{src}: {field}: must be a non-empty list of integers")
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise SweepError(f"{src}: {field}[{i}]: {v!r} is not an integer")
-    if len(set(value)) != len(value):
-        raise SweepError(f"{src}: {field}: repeated values {value}")
-    return list(value)
+def _read(path: Path):
+    """The checked sweep file (``kcs_sim.config_io``: size limit, no key twice, pydantic)."""
+    spec = validate(_file_model(), read_yaml_file(path, MAX_SWEEP_FILE_BYTES), str(path))
+    if len(set(spec.seeds)) != len(spec.seeds):
+        raise ConfigError(str(path), "seeds", f"repeated values {spec.seeds}")
+    return spec
 
 
-def _setting(src: str, field: str, value: Any) -> dict[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-        raise SweepError(f"{src}: {field}: must be a mapping of dotted keys to values")
-    return dict(value)
-
-
-def _configs(src: str, data: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+def _configs(src: str, spec) -> list[tuple[str, dict[str, Any]]]:
     """The named settings of ``configs`` x ``grid`` (each a dict of dotted keys)."""
-    listed = data.get("configs", [{"name": "base", "set": {}}])
-    if not isinstance(listed, list) or not listed:
-        raise SweepError(f"{src}: configs: must be a non-empty list")
-    out = []
-    for i, c in enumerate(listed):
-        if not isinstance(c, dict) or set(c) - {"name", "set"} or not isinstance(
-                c.get("name"), str) or not c["name"].replace("_", "").replace("-", "").isalnum():
-            raise SweepError(f"{src}: configs[{i}]: needs 'name' (letters, digits, _ and -) "
-                             "and optionally 'set', nothing else")
-        out.append((c["name"], _setting(src, f"configs[{i}].set", c.get("set"))))
-    grid = data.get("grid")
-    if grid is not None:
-        if not isinstance(grid, dict) or not grid:
-            raise SweepError(f"{src}: grid: must be a non-empty mapping of dotted keys to lists")
-        for key, values in grid.items():
-            if not isinstance(values, list) or not values:
-                raise SweepError(f"{src}: grid.{key}: must be a non-empty list of values")
+    out = [(c.name, dict(c.set)) for c in spec.configs]
+    if spec.grid is not None:
+        grid = spec.grid
         combos = []
         for name, setting in out:
             for values in itertools.product(*grid.values()):
@@ -157,62 +137,51 @@ def _configs(src: str, data: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]
         out = combos
     names = [n for n, _ in out]
     if len(set(names)) != len(names):
-        raise SweepError(f"{src}: configs: names must be unique, got {names}")
+        raise ConfigError(src, "configs", f"names must be unique, got {names}")
     return out
 
 
-def _apply(config: dict[str, Any], dotted: dict[str, Any], where: str) -> dict[str, Any]:
+def _apply(config: dict[str, Any], dotted: dict[str, Any], src: str, field: str
+           ) -> dict[str, Any]:
+    """``config`` with the dotted keys set; an unknown key is refused naming it."""
     out = copy.deepcopy(config)
     for key, value in dotted.items():
         parts = key.split(".")
         node = out
         for p in parts[:-1]:
             if not isinstance(node.get(p), dict):
-                raise SweepError(f"{where}: {key}: '{p}' is not a config section")
+                raise ConfigError(src, f"{field}.{key}", f"'{p}' is not a config section")
             node = node[p]
         if parts[-1] not in node:
-            raise SweepError(f"{where}: {key}: unknown config key")
+            raise ConfigError(src, f"{field}.{key}", "unknown config key")
         node[parts[-1]] = value
     return out
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; every config is built (and so validated) here."""
+    """Read and check a sweep file; every config is built (and so validated) here.
+    Raises ``ConfigError`` (``file: field 'x': problem``)."""
     p = Path(path)
     src = str(p)
-    data = _read_yaml(p)
-    name = data.get("name", p.stem)
-    if not isinstance(name, str) or not name:
-        raise SweepError(f"{src}: name: must be a non-empty string")
-    seeds = _int_list(src, "seeds", data.get("seeds"))
-    per_trial = data.get("seeds_per_trial", 1)
-    if isinstance(per_trial, bool) or not isinstance(per_trial, int) or per_trial < 1:
-        raise SweepError(f"{src}: seeds_per_trial: must be an integer >= 1, got {per_trial!r}")
-    base_path = data.get("base")
-    if not isinstance(base_path, str):
-        raise SweepError(f"{src}: base: must name a training config file")
-    base_file = (REPO_ROOT / base_path) if not Path(base_path).is_absolute() else Path(base_path)
+    spec = _read(p)
+    base_file = REPO_ROOT / spec.base if not Path(spec.base).is_absolute() else Path(spec.base)
     try:
-        from training.config import load_config
         base = load_config(base_file).to_dict()
     except ConfigError as exc:
-        raise SweepError(f"{src}: base: {exc}") from exc
-    if "total_steps" in data:
-        base = _apply(base, {"total_steps": data["total_steps"]}, src)
-    base = _apply(base, _setting(src, "set", data.get("set")), f"{src}: set")
+        raise ConfigError(src, "base", str(exc)) from None
+    if spec.total_steps is not None:
+        base = _apply(base, {"total_steps": spec.total_steps}, src, "total_steps")
+    base = _apply(base, spec.set, src, "set")
     trials, names = [], []
-    for cname, setting in _configs(src, data):
-        where = f"{src}: config {cname}"
-        cfg = _apply(base, setting, where)
+    for i, (cname, setting) in enumerate(_configs(src, spec)):
+        cfg = _apply(base, setting, src, f"configs[{cname}].set")
         cfg["name"] = cname
-        try:
-            config_from_dict(cfg, where)
-        except ConfigError as exc:
-            raise SweepError(str(exc)) from exc
+        config_from_dict(cfg, f"{src}: config {cname}")
         names.append(cname)
-        for i in range(0, len(seeds), per_trial):
-            trials.append(TrialSpec(cname, cfg, seeds[i:i + per_trial]))
-    return Sweep(name=name, source=src, seeds=seeds, trials=trials, config_names=names)
+        for j in range(0, len(spec.seeds), spec.seeds_per_trial):
+            trials.append(TrialSpec(cname, cfg, spec.seeds[j:j + spec.seeds_per_trial]))
+    return Sweep(name=spec.name or p.stem, source=src, seeds=list(spec.seeds), trials=trials,
+                 config_names=names)
 
 
 # -- one trial (runs inside a Ray worker) ----------------------------------------------------
