@@ -176,3 +176,56 @@ def test_rich_observation_next_turn_and_multi_waypoint_episode():
             break
     assert term[0] and info["success"][0] and env.states[0, 3] > 8.4
     assert not any(ok for x, ok in ends[:-1])
+
+
+def test_batched_waypoint_manager_and_observation_match_the_scalar_ones():
+    """The batched env's geometry (BatchedWaypointManager, observe_batch) is the scalar
+    WaypointManager / observe on every ship: same switching, same errors, same observation."""
+    from kcs_drl_agent.observation import EXTRA_NAMES, OBSERVATION_NAMES, Disturbance
+    from kcs_drl_agent.observation import observe, observe_batch
+    from kcs_guidance.waypoints import BatchedWaypointManager, WaypointManager
+    from training.env import random_turning_path
+    rng = np.random.default_rng(7)
+    n = 12
+    spec = ObservationSpec(scale=(1.0,) * 11, names=OBSERVATION_NAMES + EXTRA_NAMES)
+    dist = Disturbance(wind_speed_nd=0.4, wind_to_rad=1.0)
+    batched = BatchedWaypointManager(n, 2.0, 0.5)
+    scalars = [WaypointManager(2.0, 0.5) for _ in range(n)]
+    paths = [random_turning_path(rng, np.zeros(2), rng.uniform(-3, 3), int(rng.integers(1, 5)),
+                                 5.0, 10.0, 60.0) for _ in range(n)]
+    for i, p in enumerate(paths):
+        batched.reset(i, p, (0.0, 0.0))
+        scalars[i].reset(p, (0.0, 0.0))
+    states = np.tile(initial_state(), (n, 1))
+    switched = 0
+    for step in range(60):                      # ships walk along their paths with noise
+        for i, p in enumerate(paths):
+            k = min(step // 6, len(p) - 1)
+            states[i, 3:5] = p[k] * (step % 6) / 6 + rng.normal(0, 0.8, 2)
+        states[:, 5] = rng.uniform(-3, 3, n)
+        states[:, 6] = rng.uniform(-0.5, 0.5, n)
+        obs_b, err_b, chi_b = observe_batch(batched, states, spec, None, dist)
+        for i in range(n):
+            obs_s, err_s, chi_s = observe(scalars[i], states[i], spec, dist)
+            assert err_b["active_index"][i] == err_s.active_index
+            assert err_b["finished"][i] == err_s.finished
+            switched += int(err_s.switched)
+            for key in ("cross_track_error_L", "along_track_L", "distance_to_waypoint_L",
+                        "segment_length_L", "path_angle_rad"):
+                assert err_b[key][i] == pytest.approx(getattr(err_s, key), abs=1e-12)
+            assert chi_b[i] == pytest.approx(chi_s, abs=1e-12)
+            np.testing.assert_allclose(obs_b[i], obs_s, rtol=1e-6, atol=1e-6)
+    assert switched > 5                          # the switching rule was exercised
+
+
+def test_step_leaves_the_observation_acted_on_untouched():
+    """The trainer stores env.obs (as a tensor view) with the transition: a step must give a
+    new observation array, not overwrite the one the agent acted on (autoresets included)."""
+    env = BatchedShipEnv(EnvConfig(max_steps=3), 4, seed=0)
+    env.reset()
+    for _ in range(7):                          # crosses the time-limit resets
+        before = env.obs
+        kept = before.copy()
+        env.step(np.full(4, 0.5))
+        np.testing.assert_array_equal(before, kept)
+        assert env.obs is not before

@@ -49,7 +49,7 @@ def test_bad_sweep_file_is_refused_with_the_field_named(tmp_path, text, field):
 
 def test_grid_times_configs_times_seeds():
     sw = load_sweep(REPO_ROOT / "training/sweeps/three_seeds.yaml")
-    assert [t.seeds for t in sw.trials] == [[0], [1], [2]]
+    assert [t.seeds for t in sw.trials] == [[0, 1], [2]]
     assert sw.trials[0].config["env"]["cross_track_penalty"] == 1.0
 
 

@@ -360,6 +360,7 @@ class BatchedShipEnv:
             a = delta_c / RUDDER_LIMIT_RAD
         bad = self._advance(delta_c)
         self.steps += 1
+        self.obs = np.empty_like(self.obs)     # a new array: the caller may hold the old one
         err = self._observe_rows(np.arange(self.n))
         next_obs = self.obs.copy()
         reward, success = self._reward(a, err)
