@@ -173,7 +173,7 @@ def load_sweep(path: str | Path) -> Sweep:
         base = _apply(base, {"total_steps": spec.total_steps}, src, "total_steps")
     base = _apply(base, spec.set, src, "set")
     trials, names = [], []
-    for i, (cname, setting) in enumerate(_configs(src, spec)):
+    for cname, setting in _configs(src, spec):
         cfg = _apply(base, setting, src, f"configs[{cname}].set")
         cfg["name"] = cname
         config_from_dict(cfg, f"{src}: config {cname}")
