@@ -32,6 +32,7 @@ from kcs_sim import messages as m
 from kcs_sim.config_io import quote
 from kcs_sim.simulator_node import STEPS_LINE
 from kcs_sim.messages import STATUS_TOPIC_OF as STATUS_TOPICS
+from kcs_sim.sea import parameters_of
 from kcs_bringup.processes import NodeProcess, dds_environment
 
 CONTROLLERS = ('pd', 'ddpg')
@@ -59,9 +60,15 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         'require_wind': not scenario.is_calm,
     }
     nodes = [('kcs_recording', 'recorder', {'output': str(out)}),
+             # The start is the simulator's parameters above: the path node leaves it alone.
              ('kcs_guidance', 'path', {'scenario': scenario.source
-                                       if os.path.isfile(scenario.source) else scenario.name})]
-    if not scenario.is_calm:
+                                       if os.path.isfile(scenario.source) else scenario.name,
+                                       'set_start': False})]
+    if scenario.sea is not None:   # wind model, gusts, current, revolutions: the sea node
+        nodes.append(('kcs_sim', 'disturbance', parameters_of(scenario.sea)))
+        sim.update(require_wind=False, require_sea_state=True, initial_surge_mps=(
+            scenario.sea.start_u_nd(scenario.start_u_nd) * c.U_DES_MPS))
+    elif not scenario.is_calm:
         nodes.append(('kcs_sim', 'wind', {'speed_mps': float(scenario.wind_speed_mps),
                                           'from_direction_deg': float(scenario.wind_from_deg)}))
     agent = {} if agent_model is None else {'model': agent_model}
@@ -73,6 +80,8 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     # ship state (the recorder, the controllers) is matched.
     if not extra_controllers:
         sim['finished_topic'] = STATUS_TOPICS[controller]
+    else:
+        sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
                                       if exe in ('recorder', 'ilos', 'pd_controller', 'agent'))
     nodes.append(('kcs_sim', 'simulator', sim))
@@ -358,7 +367,7 @@ def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log) -> 
 
 def _stop_graph(procs: Dict[str, NodeProcess]) -> None:
     """Simulator first (no more states), then the controllers, the recorder last."""
-    for name in ('simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'path'):
+    for name in ('simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'disturbance', 'path'):
         if name in procs:
             procs[name].stop()
     if 'recorder' in procs:

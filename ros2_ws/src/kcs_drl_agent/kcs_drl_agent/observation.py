@@ -34,13 +34,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
-from kcs_guidance.waypoints import PathErrors, WaypointManager, course_over_ground_rad
+from kcs_guidance.waypoints import (BatchedWaypointManager, PathErrors, WaypointManager,
+                                    course_over_ground_rad)
 from kcs_sim.angles import ssa
-from kcs_sim.model import DELTA, PSI, R, U, V, X, Y
+from kcs_sim.model import DELTA, PSI, R, STATE_SIZE, U, V, X, Y
 from kcs_sim.state import check_state_nd
 
 OBSERVATION_NAMES: tuple[str, ...] = (
@@ -205,4 +206,49 @@ def observe(manager: WaypointManager, state_nd: np.ndarray, spec: ObservationSpe
     extras = extra_values(spec, manager, err, s, disturbance)
     obs = build_observation(err.cross_track_error_L, chi_e, err.distance_to_waypoint_L,
                             s[R], spec, *extras)
+    return obs, err, chi_e
+
+
+def extra_values_batch(spec: ObservationSpec, manager: BatchedWaypointManager,
+                       err: dict[str, np.ndarray], rows: np.ndarray, states_nd: np.ndarray,
+                       disturbance: Disturbance) -> list[np.ndarray]:
+    """:func:`extra_values` for the ships ``rows`` of a batched manager, arrays in order."""
+    out = []
+    onboard = None
+    for name in spec.extras:
+        if name == "next_turn_rad":
+            out.append(manager.next_turn_rad(rows, err["active_index"]))
+        elif name == "next_segment_length_L":
+            out.append(manager.next_segment_length_L(rows, err["active_index"]))
+        elif name == "rudder_angle_rad":
+            out.append(states_nd[:, DELTA].copy())
+        else:                       # the onboard wind / current: the scalar formula per ship
+            if onboard is None:
+                onboard = np.array([onboard_disturbance(s, disturbance) for s in states_nd])
+                onboard = onboard.reshape(len(states_nd), 4)
+            j = ("relative_wind_u_nd", "relative_wind_v_nd", "current_u_nd",
+                 "current_v_nd").index(name)
+            out.append(onboard[:, j])
+    return out
+
+
+def observe_batch(manager: BatchedWaypointManager, states_nd: np.ndarray, spec: ObservationSpec,
+                  idx: Optional[np.ndarray] = None, disturbance: Disturbance = CALM
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """:func:`observe` for the ships ``idx`` (default all) of a :class:`BatchedWaypointManager`.
+
+    ``states_nd`` (len(idx), STATE_SIZE). Returns (obs float32 (len(idx), spec.size), the
+    manager's error arrays, chi_e (len(idx),) [rad]); the same formulas as :func:`observe`
+    (chi = ssa(psi + atan2(v, u)), chi_e = ssa(chi - pi_p)), evaluated as arrays.
+    """
+    s = np.asarray(states_nd, dtype=float)
+    if s.ndim != 2 or s.shape[1] != STATE_SIZE:
+        raise ValueError(f"states_nd must have shape (n, {STATE_SIZE}), got {s.shape}")
+    rows = np.arange(manager.n) if idx is None else np.asarray(idx, dtype=np.int64)
+    err = manager.update(s[:, X], s[:, Y], rows)
+    chi = ssa(s[:, PSI] + np.arctan2(s[:, V], s[:, U]))
+    chi_e = ssa(chi - err["path_angle_rad"])
+    extras = extra_values_batch(spec, manager, err, rows, s, disturbance)
+    obs = build_observation(err["cross_track_error_L"], chi_e, err["distance_to_waypoint_L"],
+                            s[:, R], spec, *extras)
     return obs, err, chi_e

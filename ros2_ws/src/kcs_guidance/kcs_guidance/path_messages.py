@@ -18,7 +18,7 @@ from kcs_sim.config_io import quote
 
 
 def receive_path(msg: Any, make: Callable[[np.ndarray, np.ndarray], Any],
-                 warn: Callable[..., None], logger: Any
+                 warn: Callable[..., None], logger: Any, note: str = ''
                  ) -> Optional[Tuple[np.ndarray, np.ndarray, Any]]:
     """(start_L, waypoints_L, make(start_L, waypoints_L)) for a valid path message, else None
     after a warning naming the path and the problem (the caller keeps its previous path)."""
@@ -29,5 +29,5 @@ def receive_path(msg: Any, make: Callable[[np.ndarray, np.ndarray], Any],
     except ValueError as exc:   # PathError is a ValueError
         warn('path', f"refused path {name}: {exc}; keeping the previous path", 0.0)
         return None
-    logger.info(f"path {name} with {len(wp)} waypoints")
+    logger.info(f"path {name} with {len(wp)} waypoints{note}")
     return start, wp, candidate

@@ -3,7 +3,9 @@
 Publishes /clock (full-scale seconds), /kcs/state (kcs_interfaces/ShipState, NED, SI) and
 /kcs/odom (nav_msgs/Odometry, ENU, map -> base_link); takes /kcs/rudder_command
 (kcs_interfaces/RudderCommand) from any number of controllers, obeying the one that the
-`controller` parameter names (changeable at run time), and /kcs/wind (kcs_interfaces/Wind).
+`controller` parameter names (changeable at run time), /kcs/wind (kcs_interfaces/Wind) and
+/kcs/sea_state (kcs_interfaces/SeaState: wind load model, gusts, current, propeller; it takes
+precedence over /kcs/wind and is validated on receipt, a bad one refused with the field named).
 
 Modes:
 - lockstep: state k is published and advanced only when the active controller answered state k
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 
-from kcs_interfaces.msg import GuidanceStatus, RudderCommand, ShipState, Wind
+from kcs_interfaces.msg import GuidanceStatus, RudderCommand, SeaState, ShipState, Wind
 from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -32,8 +34,10 @@ from kcs_sim.model import ModelDomainError, initial_state
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 topic_name_problem, validate_runtime_change)
+from kcs_sim.sea import SeaStateError
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
+AT_PATH_END = ('hold', 'stop', 'continue')
 STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
 INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
 
@@ -66,13 +70,19 @@ PARAMS = [
     ParamSpec('wind_enabled', True, 'Apply the wind received on /kcs/wind'),
     ParamSpec('require_wind', False, 'Lockstep: stay at step 0 until a wind message arrived '
               '(so that a wind run is windy from its first step)'),
+    ParamSpec('require_sea_state', False, 'Lockstep: stay at step 0 until a sea state arrived '
+              'on /kcs/sea_state (so that a run is in its sea from its first step)'),
     ParamSpec('wait_for_subscribers', 0, 'Stay at step 0 until /kcs/state has this many '
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
               0, 1000),
-    ParamSpec('finished_topic', '', 'A GuidanceStatus topic (e.g. /kcs/guidance); the '
-              'simulator stops stepping once a status there says finished (empty = never)',
-              read_only=True, check=lambda v: topic_name_problem(v) if v else None),
+    ParamSpec('finished_topic', '', 'The GuidanceStatus topic that says when the path is '
+              "finished; empty = the active controller's (pd: /kcs/guidance, ddpg: "
+              '/kcs/agent/status)', read_only=True,
+              check=lambda v: topic_name_problem(v) if v else None),
+    ParamSpec('at_path_end', 'hold', 'When the path is finished: hold (no further steps, the '
+              'node stays up; ~/reset starts again), stop (no further steps, the node ends), '
+              'continue (sail on)', choices=AT_PATH_END),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
               '(`param set` false: stops from the next step; true: resumes)'),
@@ -107,13 +117,16 @@ class SimulatorNode(Node):
         self._set_odom(p['publish_odom'])
         self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
         self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
+        self.create_subscription(SeaState, m.TOPIC_SEA_STATE, self._on_sea_state, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
-        if p['finished_topic']:
-            self.create_subscription(GuidanceStatus, p['finished_topic'], self._on_status,
-                                     QOS_STREAM)
+        for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
+            self.create_subscription(GuidanceStatus, topic,
+                                     lambda msg, t=topic: self._on_status(msg, t), QOS_STREAM)
+        self._path_end_logged = False
 
         self._halted = False
         self._wind_seen = False
+        self._sea_seen = False
         self._gated = False
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
@@ -128,7 +141,8 @@ class SimulatorNode(Node):
             self._publish()
         self.get_logger().info(
             f"simulator up: mode={p['mode']}, step {p['step_period_s']:.3f} s "
-            f"({substeps} RK4 sub-steps), controller '{p['controller']}'")
+            f"({substeps} RK4 sub-steps), controller '{p['controller']}', at the path end: "
+            f"{p['at_path_end']} (status from {p['finished_topic'] or 'the active controller'})")
 
     # --- helpers ------------------------------------------------------------------------
     def _initial_state(self, x=None, y=None, psi=None, u=None):
@@ -156,7 +170,8 @@ class SimulatorNode(Node):
             rudder_command_rad=core.last_applied.rudder_command_rad,
             controller=core.last_applied.source, rejected_commands=core.rejected_commands,
             command_timeouts=core.command_timeouts, wind_speed_mps=core.wind_speed_mps
-            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad))
+            if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad,
+            current_speed_mps=core.current_speed_mps, current_to_rad=core.current_to_rad))
         if self.pub_odom is not None:
             self.pub_odom.publish(m.odometry_msg(core.state_nd, t))
         self._wait_start = time.monotonic()
@@ -176,6 +191,8 @@ class SimulatorNode(Node):
             self.get_logger().error(f'ship left the model domain, simulation halted '
                                     f'(call ~/reset to restart): {exc}')
             return
+        if self.core.step_index == 1:
+            self.get_logger().info(f"running: step 0 -> 1 with '{record.source}'")
         if record.timed_out:
             self._warn_throttled('timeout', f"no answer from controller '{self.core.controller}'"
                                  f' (miss {self.core.command_timeouts}, {record.source})')
@@ -218,10 +235,12 @@ class SimulatorNode(Node):
             return True
         waiting_for = self._p['wait_for_subscribers']
         ready = (self.pub_state.get_subscription_count() >= waiting_for
-                 and (self._wind_seen or not self._p['require_wind']))
-        if ready and waiting_for and self._p['mode'] == 'realtime':
+                 and (self._wind_seen or not self._p['require_wind'])
+                 and (self._sea_seen or not self._p['require_sea_state']))
+        if ready and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
-            # active controller is there (it answered state 0), or the start is all misses.
+            # active controller is there (it answered state 0 of this start or reset), or the
+            # start is all misses.
             ready = self.core.ever_answered
         if ready and self._gated:
             # Listeners that matched last have not seen state 0 yet: offer it once more.
@@ -239,15 +258,41 @@ class SimulatorNode(Node):
         stale = last is None or time.monotonic() - last > self._p['command_timeout_s']
         self._advance(timed_out=stale, use_latest=True)
 
-    def _on_status(self, msg: GuidanceStatus) -> None:
-        # A run driven by a scenario ends where its controller says the path is finished;
-        # stopping here, not in a slower observer, keeps the run free of extra steps.
-        if msg.finished and not self._halted and msg.step <= self.core.step_index:
+    def _on_status(self, msg: GuidanceStatus, topic: str) -> None:
+        # A run ends where its controller says the path is finished; stopping here, not in a
+        # slower observer, keeps the run free of extra steps.
+        if not self._p['finished_topic'] and topic != m.STATUS_TOPIC_OF.get(self.core.controller):
+            return   # the status of a controller that is not steering
+        if not msg.finished or self._path_end_logged or msg.step > self.core.step_index:
+            return
+        self._path_end_logged = True
+        end = self._p['at_path_end']
+        what = {'hold': 'no further steps (at_path_end=hold)', 'continue': 'sailing on '
+                '(at_path_end=continue)', 'stop': 'no further steps; the simulator ends '
+                '(at_path_end=stop)'}[end]
+        self.get_logger().info(f'path finished at step {msg.step} '
+                               f't = {m.stamp_to_seconds(msg.header.stamp):.1f} s ({topic}): '
+                               f'{what}')
+        if end != 'continue':
             self._halted = True
-            self.get_logger().info(f"path finished at step {msg.step} "
-                                   f"({self._p['finished_topic']}): no further steps")
+        if end == 'stop':
+            # A moment for the last states to reach their reliable subscribers, then end.
+            self.create_timer(1.0, lambda: self.context.try_shutdown())
+
+    def _on_sea_state(self, msg: SeaState) -> None:
+        try:
+            sea = m.sea_state_from_msg(msg)
+        except SeaStateError as exc:
+            self._warn_throttled('sea', f'rejected sea state: {exc}')
+            return
+        self.core.set_sea(sea)
+        self._wind_seen = self._sea_seen = True
+        self.get_logger().info(f"sea state '{sea.name or 'custom'}' applied from step "
+                               f'{self.core.step_index}')
 
     def _on_wind(self, msg: Wind) -> None:
+        if self.core.sea is not None:
+            return      # a sea state is applied; its wind samples on /kcs/wind are the record
         if self.core.set_wind(msg.speed_mps, msg.from_direction_rad):
             self._wind_seen = True
         else:
@@ -263,9 +308,12 @@ class SimulatorNode(Node):
         self.core.reset(self._initial_state(request.x_north_m, request.y_east_m,
                                             request.heading_rad, u))
         self._halted = False
+        self._path_end_logged = False
         self._last_command_wall = None
         self._publish()
-        response.success, response.message = True, 'reset to step 0'
+        response.success, response.message = True, (
+            f'reset to step 0 at ({request.x_north_m:.1f} m N, {request.y_east_m:.1f} m E), '
+            f'heading {math.degrees(request.heading_rad):.1f} deg')
         self.get_logger().info(f'reset: {response.message}')
         return response
 
