@@ -1,0 +1,73 @@
+"""run_scenario's own logic without a graph: scenarios a controller would refuse, a node's own
+error instead of a retry, the simulator's step count."""
+from __future__ import annotations
+
+import pytest
+
+SHORT = """name: short_leg
+path:
+  waypoints_L: [[10.0, 0.0], [10.8, 0.0], [20.0, 0.0]]
+start: {x_L: 0.0, y_L: 0.0, psi_deg: 0.0, u_nd: 1.0}
+"""
+
+
+class FakeProcess:
+    def __init__(self, text: str):
+        self.text = text
+
+    def output(self) -> str:
+        return self.text
+
+
+@pytest.mark.parametrize('controller', ['pd', 'ddpg'])
+def test_a_path_the_controller_would_refuse_is_refused_before_any_node_starts(
+        tmp_path, capsys, controller):
+    from kcs_bringup.scenario_runner import main
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_guidance.controllers import PDILOSConfig
+    from kcs_guidance.waypoints import WaypointManager
+
+    radius_L = (PDILOSConfig().switch_radius_L if controller == 'pd'
+                else DDPGController.from_file().switch_radius_L)
+
+    src = tmp_path / 'short_leg.yaml'
+    src.write_text(SHORT)
+    with pytest.raises(ValueError) as node_says:   # what the controller node would say
+        WaypointManager(radius_L, 0.5).reset([[10.0, 0.0], [10.8, 0.0], [20.0, 0.0]],
+                                             (0.0, 0.0))
+    out = tmp_path / 'run'
+    assert main(['--scenario', str(src), '--controller', controller, '--out', str(out),
+                 '--attempts', '1']) == 2
+    err = capsys.readouterr().err
+    assert str(node_says.value) in err and str(src) in err and 'would refuse' in err
+    assert not out.exists()
+
+
+def test_a_stuck_graph_whose_node_said_why_is_reported_not_retried(monkeypatch, tmp_path):
+    from kcs_bringup import scenario_runner as sr
+
+    calls = []
+
+    def stuck(*args, **kwargs):
+        calls.append(1)
+        return {'end_reason': 'stalled', 'steps': 0,
+                'node_problems': ["ilos: [WARN] refused path 'x': segment 2 is 0.8 L long"]}
+    monkeypatch.setattr(sr, 'run_once', stuck)
+    with pytest.raises(RuntimeError, match=r"the nodes said:\n  ilos: .*refused path 'x'"):
+        sr.run_scenario('quadrant_1', 'pd', tmp_path / 'r', attempts=3, log=lambda s: None)
+    assert len(calls) == 1
+
+
+def test_node_problems_and_the_simulators_step_count_come_from_the_logs():
+    from kcs_bringup.scenario_runner import node_problems, simulator_steps
+
+    procs = {'ilos': FakeProcess("[INFO] up\n[WARN] [ilos]: refused path 'p': " + 'x' * 5000),
+             'agent': FakeProcess('[ERROR] [agent]: boom\n[INFO] fine\n'),
+             'path': FakeProcess('[INFO] published\n')}
+    found = node_problems(procs)
+    assert [f.split(':', 1)[0] for f in found] == ['ilos', 'agent']
+    assert all(len(f) < 400 for f in found)
+    sim = FakeProcess('[INFO] up\n[INFO] [simulator]: simulator stopped at step 41 '
+                      '(states 0..41 published)\n')
+    assert simulator_steps(sim) == 41
+    assert simulator_steps(FakeProcess('[INFO] up\n')) is None
