@@ -16,8 +16,9 @@ from rclpy.node import Node
 from kcs_guidance.pd import KD, KP, PDHeadingController
 from kcs_sim import constants as c
 from kcs_sim import messages as m
-from kcs_sim.node_utils import (QOS_STREAM, ParamSpec, StartupError, ThrottledWarnings,
-                                declare_parameters, run_node, validate_runtime_change)
+from kcs_sim.node_utils import (QOS_HISTORY, QOS_STREAM, ParamSpec, StartupError,
+                                ThrottledWarnings, declare_parameters, run_node,
+                                validate_runtime_change)
 
 PARAMS = [
     ParamSpec('kp', KP, 'Proportional gain on the heading error [rad rudder / rad]', 0.0, 100.0),
@@ -44,7 +45,11 @@ class PDNode(Node):
         self.add_post_set_parameters_callback(self._apply)
         self.pub = self.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
         self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
-        self.create_subscription(GuidanceStatus, m.TOPIC_GUIDANCE, self._on_guidance, QOS_STREAM)
+        # TRANSIENT_LOCAL, as the ILOS node publishes: the guidance of state 0 may be published
+        # before this subscription matched the ILOS publisher (ILOS answers each step once, the
+        # simulator only re-offers the state); the history then still brings it here.
+        self.create_subscription(GuidanceStatus, m.TOPIC_GUIDANCE, self._on_guidance,
+                                 QOS_HISTORY)
         self._states = {}       # step -> ShipState, waiting for its guidance
         self._guidance = {}     # step -> GuidanceStatus, waiting for its state
         self._answered = None
