@@ -157,3 +157,28 @@ def test_a_quoted_bad_value_is_bounded():
 
     problem = check_value(ParamSpec('x', 'a', 'x', choices=['a', 'b']), 'z' * 100000)
     assert problem is not None and len(problem) < 400
+
+
+@pytest.mark.ros_args('-p', 'fault_latency_steps:=1', '-p', 'fault_freeze_at_step:=3',
+                      '-p', 'hold_limit_steps:=1')
+def test_simulator_fault_parameters_delay_freeze_and_then_go_amidships(default_context):
+    """The node's fault stage in lockstep (docs/faults.md): the answer to state k reaches the
+    ship at k + 1; from step 3 nothing arrives: one step held, then amidships, said in the
+    state's controller field and counted in command_timeouts."""
+    from kcs_interfaces.msg import RudderCommand
+
+    from kcs_sim.simulator_node import SimulatorNode
+
+    node = SimulatorNode()
+    try:
+        states = []
+        node.pub_state.publish = states.append
+        for k in range(6):
+            node._on_command(RudderCommand(source='pd', rudder_angle_rad=0.1 * (k + 1), step=k))
+        seen = [(s.step, s.controller, round(s.rudder_command_rad, 9)) for s in states]
+        assert seen == [(1, 'hold', 0.0), (2, 'pd', 0.1), (3, 'pd', 0.2), (4, 'pd', 0.3),
+                        (5, 'hold', 0.3), (6, 'amidships', 0.0)]
+        assert states[-1].command_timeouts == 3
+        assert not _set(node, 'fault_latency_steps', 0).successful   # read-only
+    finally:
+        node.destroy_node()

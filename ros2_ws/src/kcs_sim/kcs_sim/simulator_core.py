@@ -27,6 +27,7 @@ import numpy as np
 
 from kcs_sim import constants as c
 from kcs_sim.angles import sat
+from kcs_sim.faults import FaultStage
 from kcs_sim.model import ModelDomainError, initial_state, step_nd, wind_from_to_rad
 from kcs_sim.sea import SeaSampler, SeaState
 
@@ -75,6 +76,11 @@ class SimulatorCore:
     current_speed_mps: float = 0.0
     current_to_rad: float = 0.0
     sea: Optional[SeaSampler] = None
+    #: commands pass through this stage (latency, drops, a frozen controller; kcs_sim.faults)
+    faults: Optional[FaultStage] = None
+    #: on_timeout 'hold': hold at most this many consecutive misses, then amidships (0: no limit)
+    hold_limit_steps: int = 0
+    _misses_in_row: int = 0
     last_applied: StepRecord = field(
         default_factory=lambda: StepRecord(0.0, 'none', False))
     _latest: Dict[str, tuple] = field(default_factory=dict)   # source -> (rudder_rad, step)
@@ -106,8 +112,11 @@ class SimulatorCore:
         self._answered = None
         self._ever_answered = False
         self.last_applied = StepRecord(0.0, 'none', False)
+        self._misses_in_row = 0
         if self.sea is not None:
             self.sea.reset()
+        if self.faults is not None:
+            self.faults.reset()
 
     def set_controller(self, name: str) -> None:
         """Obey ``name`` from now on; a pending answer of the old source no longer counts."""
@@ -194,7 +203,9 @@ class SimulatorCore:
     # --- stepping --------------------------------------------------------------------------
     def _timeout_command(self) -> StepRecord:
         self.command_timeouts += 1
-        if self.on_timeout == 'amidships':
+        self._misses_in_row += 1
+        if self.on_timeout == 'amidships' or (
+                self.hold_limit_steps and self._misses_in_row > self.hold_limit_steps):
             return StepRecord(0.0, 'amidships', True)
         return StepRecord(self.last_applied.rudder_command_rad, 'hold', True)
 
@@ -204,19 +215,25 @@ class SimulatorCore:
         Lockstep: call with ``timed_out=False`` once :attr:`answered`, or ``timed_out=True``
         when the wait ran out (a counted miss). Real time: ``use_latest=True`` applies the
         latest command of the active source (a timeout if it has none or it is stale; the node
-        decides staleness and passes ``timed_out``).
+        decides staleness and passes ``timed_out``). The command then passes :attr:`faults`;
+        a step without one is a miss (hold, at most ``hold_limit_steps`` in a row, or 0).
         """
         if timed_out:
-            record = self._timeout_command()
+            fresh = None
         elif use_latest:
-            latest = self.latest_command()
-            record = StepRecord(latest, self.controller, False) if latest is not None \
-                else self._timeout_command()
+            fresh = self.latest_command()
         elif self._answered is not None:
-            record = StepRecord(self._answered, self.controller, False)
+            fresh = self._answered
         else:
             raise RuntimeError('advance() in lockstep before the active controller answered; '
                                'pass timed_out=True for a miss')
+        if self.faults is not None:
+            fresh = self.faults.deliver(self.step_index, fresh)
+        if fresh is None:
+            record = self._timeout_command()
+        else:
+            record = StepRecord(fresh, self.controller, False)
+            self._misses_in_row = 0
         # May raise ModelDomainError: the node reports it and stops stepping.
         self.state_nd = step_nd(self.state_nd, record.rudder_command_rad, self.dt_nd,
                                 substeps=self.substeps, **self._step_inputs())

@@ -35,6 +35,7 @@ from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 topic_name_problem, validate_runtime_change)
 from kcs_sim.sea import SeaStateError
+from kcs_sim.faults import FaultConfig, FaultStage
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 AT_PATH_END = ('hold', 'stop', 'continue')
@@ -83,6 +84,18 @@ PARAMS = [
     ParamSpec('at_path_end', 'hold', 'When the path is finished: hold (no further steps, the '
               'node stays up; ~/reset starts again), stop (no further steps, the node ends), '
               'continue (sail on)', choices=AT_PATH_END),
+    ParamSpec('hold_limit_steps', 0, "on_timeout 'hold': hold the last command for at most this "
+              'many consecutive misses, then rudder amidships (0 = no limit) [steps]', 0,
+              10**6),
+    ParamSpec('fault_latency_steps', 0, 'Fault injection: the command answering state k '
+              'reaches the ship at step k + this [steps] (docs/faults.md)', 0, 1000,
+              read_only=True),
+    ParamSpec('fault_drop_probability', 0.0, 'Fault injection: probability that a command is '
+              'lost [-]', 0.0, 1.0, read_only=True),
+    ParamSpec('fault_seed', 0, 'Fault injection: seed of the drop draws', 0, 2**31 - 1,
+              read_only=True),
+    ParamSpec('fault_freeze_at_step', -1, 'Fault injection: from this step on no command '
+              'arrives, a frozen controller (-1 = never)', -1, 10**9, read_only=True),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
               '(`param set` false: stops from the next step; true: resumes)'),
@@ -107,6 +120,10 @@ class SimulatorNode(Node):
         self.core = SimulatorCore(dt_nd=p['step_period_s'] / c.TIME_SCALE_S, substeps=substeps,
                                   controller=p['controller'], on_timeout=p['on_timeout'])
         self.core.wind_enabled = p['wind_enabled']
+        self.core.hold_limit_steps = p['hold_limit_steps']
+        faults = FaultConfig(p['fault_latency_steps'], p['fault_drop_probability'],
+                             p['fault_seed'], p['fault_freeze_at_step'])
+        self.core.faults = FaultStage(faults) if faults.active else None
         self.core.reset(self._initial_state())
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -347,6 +364,8 @@ class SimulatorNode(Node):
                 self.core.on_timeout = prm.value
             elif prm.name == 'wind_enabled':
                 self.core.wind_enabled = prm.value
+            elif prm.name == 'hold_limit_steps':
+                self.core.hold_limit_steps = prm.value
             elif prm.name == 'publish_odom' and prm.value != (self.pub_odom is not None):
                 self._set_odom(prm.value)
             elif prm.name == 'speed_up' and self._p['mode'] == 'realtime':
