@@ -22,7 +22,6 @@ import time
 from typing import Dict, Optional
 
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -181,19 +180,10 @@ class ReplayNode(Node):
                                    f'{t} {n}' for t, n in sorted(self.counts.items())))
 
 
-class PlaybackExecutor(SingleThreadedExecutor):
-    """An executor whose spin plays the bag of its ReplayNode (and serves its callbacks)."""
-
-    def spin(self) -> None:
-        for node in self.get_nodes():
-            if isinstance(node, ReplayNode):
-                node.play(self)
-                return
-        super().spin()
-
-
 def main(args=None) -> int:
-    return run_node(ReplayNode, args, executor_factory=PlaybackExecutor)
+    # The playback is the node's own loop (it spins the executor between messages): run_node's
+    # main_loop, no Executor.spin override.
+    return run_node(ReplayNode, args, main_loop=lambda node, executor: node.play(executor))
 
 
 if __name__ == '__main__':

@@ -21,7 +21,7 @@ import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -265,19 +265,29 @@ class ThrottledWarnings:
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list] = None,
-             executor_factory: Optional[Callable[[], Any]] = None) -> int:
-    """The node main of the project (Jazzy form); returns the process exit code."""
+             executor_factory: Optional[Callable[[], Any]] = None,
+             main_loop: Optional[Callable[[Node, Any], None]] = None) -> int:
+    """The node main of the project (Jazzy form); returns the process exit code.
+
+    ``executor_factory``: the executor to spin (default ``rclpy.spin``). ``main_loop(node,
+    executor)``: instead of spinning, run the node's own loop with an executor it may
+    ``spin_once`` (the replay node's playback); the node ends when it returns.
+    """
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = factory()
-        if executor_factory is None:
+        if executor_factory is None and main_loop is None:
             rclpy.spin(node)
         else:
-            executor = executor_factory()
+            executor = executor_factory() if executor_factory is not None \
+                else SingleThreadedExecutor()
             executor.add_node(node)
-            executor.spin()
+            if main_loop is not None:
+                main_loop(node, executor)
+            else:
+                executor.spin()
     except StartupError as exc:
         print(f'[ERROR] {exc}', file=sys.stderr)
         code = 2
