@@ -152,17 +152,22 @@ def turning_circle(side: str = "starboard", rudder_deg: float = 35.0, u0_nd: flo
                          point_180_L=(x180, y180))
 
 
-def zigzag(rudder_deg: float = 10.0, heading_deg: Optional[float] = None, u0_nd: float = 1.0,
-           dt_nd: float = DT_ND, reversals: int = 4) -> ZigzagResult:
-    """Zig-zag ``rudder_deg``/``heading_deg`` (starboard first) with ``reversals`` >= 2 rudder
-    reversals; returns the overshoot angle after each reversal [deg] (first, second, ...)."""
-    heading_deg = rudder_deg if heading_deg is None else heading_deg
+def _check_zigzag(rudder_deg: float, heading_deg: float, reversals: int) -> None:
+    """ValueError naming the first zig-zag argument out of range."""
     if not 0.0 < rudder_deg <= 35.0:
         raise ValueError(f"rudder_deg must be in (0, 35], got {rudder_deg!r}")
     if not heading_deg > 0.0:
         raise ValueError(f"heading_deg must be > 0, got {heading_deg!r}")
     if reversals < 2:
         raise ValueError("reversals must be >= 2")
+
+
+def zigzag(rudder_deg: float = 10.0, heading_deg: Optional[float] = None, u0_nd: float = 1.0,
+           dt_nd: float = DT_ND, reversals: int = 4) -> ZigzagResult:
+    """Zig-zag ``rudder_deg``/``heading_deg`` (starboard first) with ``reversals`` >= 2 rudder
+    reversals; returns the overshoot angle after each reversal [deg] (first, second, ...)."""
+    heading_deg = rudder_deg if heading_deg is None else heading_deg
+    _check_zigzag(rudder_deg, heading_deg, reversals)
     delta_c = math.radians(rudder_deg)
     switch = math.radians(heading_deg)
     s = initial_state(u_nd=u0_nd)
