@@ -28,6 +28,22 @@ env:
   cross_track_penalty: 1.0
   wind_speed_nd: 0.0
   wind_to_rad: 0.0
+  observation_names:
+  - cross_track_error_L
+  - course_error_rad
+  - distance_to_waypoint_L
+  - yaw_rate_nd
+  episode_waypoints: 1
+  segment_min_L: 5.0
+  segment_max_L: 10.0
+  max_turn_deg: 60.0
+  switch_radius_L: 2.0
+  distance_reward_to: waypoint
+  min_turn_deg: 0.0
+  action_mode: absolute
+  residual_limit_deg: 10.0
+  residual_pd_ilos: {}
+  sea: null
 ddpg:
   learning_rate: 0.0008
   actor_hidden:
@@ -61,6 +77,8 @@ validation:
   min_success: 0.98
   start_after_steps: 200000
   keep_snapshots: true
+  selection_rule: paths_then_rms
+  selection_rudder_weight_L_per_deg: 0.0
 controller:
   switch_radius_L: 2.0
   final_radius_L: 0.5

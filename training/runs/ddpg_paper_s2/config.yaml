@@ -39,6 +39,11 @@ env:
   max_turn_deg: 60.0
   switch_radius_L: 2.0
   distance_reward_to: waypoint
+  min_turn_deg: 0.0
+  action_mode: absolute
+  residual_limit_deg: 10.0
+  residual_pd_ilos: {}
+  sea: null
 ddpg:
   learning_rate: 0.0008
   actor_hidden:
@@ -72,6 +77,8 @@ validation:
   min_success: 0.98
   start_after_steps: 200000
   keep_snapshots: true
+  selection_rule: paths_then_rms
+  selection_rudder_weight_L_per_deg: 0.0
 controller:
   switch_radius_L: 2.0
   final_radius_L: 0.5
