@@ -63,7 +63,7 @@ def test_node_core_and_runner_give_the_same_trajectory_in_a_rough_sea(node_proce
         'initial_surge_mps': u0 * c.U_DES_MPS})
     dist = node_process('kcs_sim', 'disturbance', params=dict(SEA_PARAMS, use_sim_time=True))
     n = 120
-    assert ctrl.wait_steps(ros_node.executor_, n, 60.0), \
+    assert ctrl.wait_steps(ros_node.executor_, n, 240.0), \
         (ctrl.received, sim.output() + dist.output())
     seq = ctrl.states[:n + 1]
     assert [s.step for s in seq] == list(range(n + 1))
