@@ -84,9 +84,15 @@ def test_interface_fields_document_units_and_frames():
                 assert name.endswith(units), f'{t.__name__}.{name} has no unit suffix'
 
 
-def _ros2(*args, timeout=60):
-    return subprocess.run([roskit.ros2_command(), *args], capture_output=True, text=True,
-                          timeout=timeout)
+def _ros2(*args, timeout=60, tries=1):
+    """``ros2 ARGS``; with ``tries`` > 1 asked again while it answers 'Node not found' (a new
+    process may not have discovered the node yet on a loaded machine)."""
+    for _ in range(tries):
+        res = subprocess.run([roskit.ros2_command(), *args], capture_output=True, text=True,
+                             timeout=timeout)
+        if 'Node not found' not in res.stderr:
+            break
+    return res
 
 
 def test_ros2_run_unknown_package_fails_like_the_real_command():
@@ -117,20 +123,20 @@ def test_ros2_param_set_changes_a_running_node(node_process, ros_node):
     sim = node_process('kcs_sim', 'simulator', params={'controller': 'pd'})
     assert roskit.wait_until(lambda: len(states) > 0, 30, executor=ros_node.executor_), \
         sim.output()
-    res = _ros2('param', 'get', '/simulator', 'controller')
+    res = _ros2('param', 'get', '/simulator', 'controller', tries=5)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == 'String value is: pd'
     # An integer where a double is declared is taken as that double, as users type it.
-    res = _ros2('param', 'set', '/simulator', 'speed_up', '20')
+    res = _ros2('param', 'set', '/simulator', 'speed_up', '20', tries=5)
     assert res.returncode == 0, res.stderr
     assert 'Set parameter successful' in res.stdout
-    res = _ros2('param', 'get', '/simulator', 'speed_up')
+    res = _ros2('param', 'get', '/simulator', 'speed_up', tries=5)
     assert res.stdout.strip() == 'Double value is: 20.0'
     # An invalid value at run time is refused with a reason and changes nothing.
-    res = _ros2('param', 'set', '/simulator', 'on_timeout', 'panic')
+    res = _ros2('param', 'set', '/simulator', 'on_timeout', 'panic', tries=5)
     assert res.returncode != 0
     assert "invalid parameter 'on_timeout'" in res.stderr
-    res = _ros2('param', 'get', '/simulator', 'on_timeout')
+    res = _ros2('param', 'get', '/simulator', 'on_timeout', tries=5)
     assert res.stdout.strip() == 'String value is: hold'
 
 
