@@ -1,7 +1,9 @@
 """Training run configuration: dataclasses and a strict YAML loader.
 
 A config file (``training/configs/*.yaml``) has the sections ``env`` (:class:`env.EnvConfig`),
-``ddpg`` (:class:`ddpg.DDPGConfig`), ``validation`` (:class:`ValidationConfig`),
+``ddpg`` (:class:`ddpg.DDPGConfig`, the learner core of every algorithm), ``td3`` and ``sac``
+(:class:`algorithms.TD3Config`, :class:`algorithms.SACConfig`, read when the top-level
+``algorithm`` is ``td3`` or ``sac``), ``validation`` (:class:`ValidationConfig`),
 ``controller`` (:class:`ControllerConfig`) and the run keys of :class:`TrainConfig`. Missing
 keys take the defaults (the paper's values). Read and checked the project's one way
 (``kcs_sim.config_io``: size limit, no key twice, pydantic for keys and types); an unknown key,
@@ -15,10 +17,11 @@ import math
 import typing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from kcs_sim.config_io import ConfigError, read_yaml_file, validate
 
+from training.algorithms import SACConfig, TD3Config
 from training.ddpg import DDPGConfig
 from training.env import EnvConfig
 
@@ -80,14 +83,20 @@ class TrainConfig:
     lock_check_after_steps: int = 100_000
     lock_saturation_frac: float = 0.9    # share of |tanh| > 0.99 that, with 0 % success, flags
     stop_on_lock: bool = False
+    algorithm: Literal["ddpg", "td3", "sac"] = "ddpg"   # the learner (training/algorithms.py)
     env: EnvConfig = field(default_factory=EnvConfig)
-    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)   # the learner core, every algorithm
+    td3: TD3Config = field(default_factory=TD3Config)      # read when algorithm: td3
+    sac: SACConfig = field(default_factory=SACConfig)      # read when algorithm: sac
     validation: ValidationConfig = field(default_factory=ValidationConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     def __post_init__(self) -> None:
         if self.total_steps < self.num_envs or self.num_envs < 1:
             raise ValueError("TrainConfig: need 1 <= num_envs <= total_steps")
+        if self.algorithm not in ("ddpg", "td3", "sac"):
+            raise ValueError(f"algorithm: unknown algorithm {self.algorithm!r} "
+                             "(one of ddpg, td3, sac)")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -97,7 +106,8 @@ class TrainConfig:
         return d
 
 
-_SECTIONS = {"env": EnvConfig, "ddpg": DDPGConfig, "validation": ValidationConfig,
+_SECTIONS = {"env": EnvConfig, "ddpg": DDPGConfig, "td3": TD3Config, "sac": SACConfig,
+             "validation": ValidationConfig,
              "controller": ControllerConfig}
 MAX_CONFIG_BYTES = 256 * 1024      #: largest training config file read [bytes]
 

@@ -38,7 +38,8 @@ import torch
 import yaml
 
 from training.config import ConfigError, TrainConfig, load_config
-from training.ddpg import DDPGLearner, NonFiniteLossError
+from training.algorithms import make_learner
+from training.ddpg import NonFiniteLossError
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
@@ -76,8 +77,11 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
     """Metadata stored beside the actor weights (observation, controller, config, commit)."""
     meta = {
         "name": cfg.name,
+        "algorithm": cfg.algorithm,
         "observation": cfg.env.observation_spec.to_dict(),
-        "action": {"definition": "delta_c_rad = tanh(actor(obs)) * action_scale_rad",
+        "action": {"definition": ("delta_c_rad = tanh(actor(obs)) * action_scale_rad"
+                                  + (" (actor: the mean of SAC's Gaussian, the deterministic "
+                                     "action)" if cfg.algorithm == "sac" else "")),
                    "limit_deg": math.degrees(cfg.ddpg.action_scale_rad)},
         "dt_nd": cfg.env.dt_nd,
         "controller": {"switch_radius_L": cfg.controller.switch_radius_L,
@@ -268,7 +272,8 @@ class Trainer:
         self.runs = [SeedRun(dataclasses.replace(cfg, seed=s), d, progress)
                      for s, d in zip(self.seeds, run_dirs)]
         self.env = BatchedShipEnv(cfg.env, cfg.num_envs, group_seeds=self.seeds)
-        self.learner = DDPGLearner(cfg.env.observation_spec.size, cfg.ddpg, seeds=self.seeds)
+        self.learner = make_learner(cfg.algorithm, cfg.env.observation_spec.size, cfg.ddpg,
+                                    cfg.td3, cfg.sac, seeds=self.seeds)
         self.env.reset()
         self.env_steps = 0
         self.pending_updates = 0.0
