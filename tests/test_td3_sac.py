@@ -202,3 +202,11 @@ def test_unknown_algorithm_is_refused_with_the_field_named():
         config_from_dict({"algorithm": "td3", "td3": {"policy_delay": 0}})
     with pytest.raises(ConfigError, match="sac.nope"):
         config_from_dict({"sac": {"nope": 1}})
+
+
+@pytest.mark.parametrize("name", ["td3_paper", "sac_paper", "td3_anticipation",
+                                  "sac_anticipation"])
+def test_shipped_td3_sac_configs_load(name):
+    cfg = load_config(REPO_ROOT / f"training/configs/{name}.yaml")
+    assert cfg.algorithm == name.split("_")[0]
+    assert cfg.td3 == TD3Config() and cfg.sac.entropy_target == -1.0
