@@ -210,3 +210,19 @@ def test_shipped_td3_sac_configs_load(name):
     cfg = load_config(REPO_ROOT / f"training/configs/{name}.yaml")
     assert cfg.algorithm == name.split("_")[0]
     assert cfg.td3 == TD3Config() and cfg.sac.entropy_target == -1.0
+
+
+@pytest.mark.parametrize("alg", ["td3", "sac"])
+def test_resume_gives_the_uninterrupted_result(alg, tmp_path):
+    def cfg(total):
+        c = _tiny(alg, total=total)
+        c.checkpoint_interval_steps = 320
+        return c
+    full = Trainer(cfg(640), tmp_path / "full", progress=False)
+    full.run()
+    Trainer(cfg(320), tmp_path / "part", progress=False).run()
+    second = Trainer(cfg(640), tmp_path / "part", progress=False)
+    second.load_checkpoint()
+    assert second.env_steps == 320
+    second.run()
+    assert torch.equal(full.learner.seed_state(0), second.learner.seed_state(0))
