@@ -1,4 +1,5 @@
-"""Train the DDPG path-following agent (paper section 4) in-process, no ROS graph.
+"""Train the path-following agent (paper section 4) in-process, no ROS graph: DDPG (the
+paper's), or TD3 / SAC with the config's ``algorithm: td3 | sac`` (training/algorithms.py).
 
     python -m training.train --config training/configs/ddpg_paper.yaml [--seed 1]
         [--run-dir training/runs/<name>_s<seed>] [--resume] [--total-steps N] [--no-progress]
