@@ -1,4 +1,4 @@
-# TD3 variant (not the paper's agent; not trained in this commit): the anticipation
+# TD3 variant (not the paper's agent): the anticipation
 # observation (heading change at the active waypoint and length of the next segment) and the
 # rudder angle, multi-waypoint episodes with corners of varied sharpness (20-130 deg), a reward
 # that prices the rudder rate, selection on error and effort. Same learner core and TD3
