@@ -226,3 +226,13 @@ def test_resume_gives_the_uninterrupted_result(alg, tmp_path):
     assert second.env_steps == 320
     second.run()
     assert torch.equal(full.learner.seed_state(0), second.learner.seed_state(0))
+
+
+def test_a_ddpg_checkpoint_from_before_the_algorithm_field_still_resumes(tmp_path):
+    from training.train import _check_same_config
+    now = load_config(REPO_ROOT / "training/configs/ddpg_paper.yaml").to_dict()
+    old = {k: v for k, v in now.items() if k not in ("algorithm", "td3", "sac")}
+    _check_same_config(tmp_path / "c.pt", dict(old), now)            # accepted
+    with pytest.raises(SystemExit, match="algorithm"):
+        td3 = load_config(REPO_ROOT / "training/configs/td3_paper.yaml").to_dict()
+        _check_same_config(tmp_path / "c.pt", dict(old), {**td3, "name": old["name"]})

@@ -495,6 +495,9 @@ def _to_numpy(d: dict[str, Any]) -> dict[str, Any]:
 def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
     """Refuse to resume with another config (total_steps may differ: a resume may extend)."""
     now = json.loads(json.dumps(now))
+    if "algorithm" not in saved and now.get("algorithm") == "ddpg":
+        # a DDPG checkpoint from before the algorithm choice (no algorithm/td3/sac keys)
+        saved.update({k: now[k] for k in ("algorithm", "td3", "sac") if k in now})
     saved.pop("total_steps", None)
     now.pop("total_steps", None)
     if saved != now:
