@@ -1,4 +1,5 @@
-"""Train the DDPG path-following agent (paper section 4) in-process, no ROS graph.
+"""Train the path-following agent (paper section 4) in-process, no ROS graph: DDPG (the
+paper's), or TD3 / SAC with the config's ``algorithm: td3 | sac`` (training/algorithms.py).
 
     python -m training.train --config training/configs/ddpg_paper.yaml [--seed 1]
         [--run-dir training/runs/<name>_s<seed>] [--resume] [--total-steps N] [--no-progress]
@@ -38,7 +39,8 @@ import torch
 import yaml
 
 from training.config import ConfigError, TrainConfig, load_config
-from training.ddpg import DDPGLearner, NonFiniteLossError
+from training.algorithms import make_learner
+from training.ddpg import NonFiniteLossError
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
@@ -76,8 +78,11 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
     """Metadata stored beside the actor weights (observation, controller, config, commit)."""
     meta = {
         "name": cfg.name,
+        "algorithm": cfg.algorithm,
         "observation": cfg.env.observation_spec.to_dict(),
-        "action": {"definition": "delta_c_rad = tanh(actor(obs)) * action_scale_rad",
+        "action": {"definition": ("delta_c_rad = tanh(actor(obs)) * action_scale_rad"
+                                  + (" (actor: the mean of SAC's Gaussian, the deterministic "
+                                     "action)" if cfg.algorithm == "sac" else "")),
                    "limit_deg": math.degrees(cfg.ddpg.action_scale_rad)},
         "dt_nd": cfg.env.dt_nd,
         "controller": {"switch_radius_L": cfg.controller.switch_radius_L,
@@ -268,7 +273,8 @@ class Trainer:
         self.runs = [SeedRun(dataclasses.replace(cfg, seed=s), d, progress)
                      for s, d in zip(self.seeds, run_dirs)]
         self.env = BatchedShipEnv(cfg.env, cfg.num_envs, group_seeds=self.seeds)
-        self.learner = DDPGLearner(cfg.env.observation_spec.size, cfg.ddpg, seeds=self.seeds)
+        self.learner = make_learner(cfg.algorithm, cfg.env.observation_spec.size, cfg.ddpg,
+                                    cfg.td3, cfg.sac, seeds=self.seeds)
         self.env.reset()
         self.env_steps = 0
         self.pending_updates = 0.0
@@ -489,6 +495,9 @@ def _to_numpy(d: dict[str, Any]) -> dict[str, Any]:
 def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
     """Refuse to resume with another config (total_steps may differ: a resume may extend)."""
     now = json.loads(json.dumps(now))
+    if "algorithm" not in saved and now.get("algorithm") == "ddpg":
+        # a DDPG checkpoint from before the algorithm choice (no algorithm/td3/sac keys)
+        saved.update({k: now[k] for k in ("algorithm", "td3", "sac") if k in now})
     saved.pop("total_steps", None)
     now.pop("total_steps", None)
     if saved != now:
