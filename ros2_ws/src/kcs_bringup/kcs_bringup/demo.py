@@ -25,13 +25,13 @@ CASES = [('ellipse', 'calm'), ('ellipse', 'wind'), ('eight', 'calm'), ('eight', 
 CONTROLLERS = ('pd', 'ddpg')
 
 
-def in_process_rms(path: str, wind: str, controller: str) -> float:
+def in_process_rms(path: str, wind: str, controller: str, policy: Optional[str] = None) -> float:
     """RMS cross-track error [L] of the same case run in process (no ROS), same controllers."""
     from kcs_drl_agent.controller import DDPGController
     from kcs_guidance.controllers import PDILOSController
     from kcs_guidance.runner import run_closed_loop
 
-    ctrl = PDILOSController() if controller == 'pd' else DDPGController.from_file()
+    ctrl = PDILOSController() if controller == 'pd' else DDPGController.from_file(policy)
     return float(run_closed_loop(f'{path}_{wind}', ctrl).metrics['rms_cte_L'])
 
 
@@ -52,7 +52,7 @@ def _run_folder(out_arg: Optional[str]) -> Path:
     return out
 
 
-def run_lockstep_cases(out: Path) -> List[str]:
+def run_lockstep_cases(out: Path, policy: Optional[str] = None) -> List[str]:
     """Every case x controller through the graph in lockstep; the names not completed."""
     from kcs_bringup.scenario_runner import run_scenario
 
@@ -61,7 +61,8 @@ def run_lockstep_cases(out: Path) -> List[str]:
     failures = []
     for i, (path, wind, ctl) in enumerate(runs, 1):
         name = f'{path}_{wind}_{ctl}'
-        s = run_scenario(f'{path}_{wind}', ctl, out / name, log=_say)
+        s = run_scenario(f'{path}_{wind}', ctl, out / name, log=_say,
+                         agent_model=policy if ctl == 'ddpg' else None)
         rtf = s['real_time_factor'] or 0.0
         verdict = 'completed' if s['completed'] else s['end_reason']
         _say(f'[demo] {i}/{len(runs)} {name:22s} {verdict:>10s}'
@@ -88,14 +89,14 @@ def run_realtime_swap(out: Path, speed_up: float) -> None:
          f"wall {s['wall_time_s']:.1f} s, real-time factor {s['real_time_factor']:.0f}x")
 
 
-def cross_check(summary: dict) -> float:
+def cross_check(summary: dict, policy: Optional[str] = None) -> float:
     """Largest |recorded - in-process| RMS cross-track error [L] over the lockstep cases."""
     _say('[demo] cross-check against the in-process runs (lockstep must be exact):')
     worst = 0.0
     for case in summary['cases']:
         if case['controller'] not in CONTROLLERS or case['path'] not in ('ellipse', 'eight'):
             continue
-        ref = in_process_rms(case['path'], case['wind'], case['controller'])
+        ref = in_process_rms(case['path'], case['wind'], case['controller'], policy)
         diff = abs(ref - case['rms_cte_L'])
         worst = max(worst, diff)
         _say(f"  {case['path']:8s} {case['wind']:5s} {case['controller']:5s} recorded "
@@ -110,13 +111,16 @@ def main(argv=None) -> int:
     parser.add_argument('--speed-up', type=float, default=200.0,
                         help='speed-up of the real-time swap demonstration')
     parser.add_argument('--skip-realtime', action='store_true')
+    parser.add_argument('--policy', default=None,
+                        help='policy .json of the learned controller (default: the shipped DDPG; '
+                             'e.g. ros2_ws/src/kcs_drl_agent/models/sac_paper.json)')
     args = parser.parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     from kcs_bringup.compare import main as compare_main
 
     out = _run_folder(args.out)
     t0 = time.monotonic()
-    failures = run_lockstep_cases(out)
+    failures = run_lockstep_cases(out, args.policy)
     if not args.skip_realtime:
         run_realtime_swap(out, args.speed_up)
     report = out / 'report'
@@ -124,7 +128,7 @@ def main(argv=None) -> int:
     if rc:
         print('[demo] comparison failed', file=sys.stderr)
         return rc
-    worst = cross_check(json.loads((report / 'summary.json').read_text()))
+    worst = cross_check(json.loads((report / 'summary.json').read_text()), args.policy)
     _say(f'[demo] report: {report / "report.md"}; total {time.monotonic() - t0:.0f} s')
     if failures:
         print(f'[demo] runs not completed: {failures}', file=sys.stderr)
