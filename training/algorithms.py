@@ -49,7 +49,8 @@ import torch
 from kcs_drl_agent.policy import Actor, Critic, _mlp
 from training.ddpg import (DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer, _stack,
                            _STAT_NAMES)
-from training.stacked import FlatAdam, ParamStore, StackedMLP, clip_grad_norm_per_seed
+from training.stacked import (ActorCriticViews, FlatAdam, ParamStore, StackedMLP,
+                              clip_grad_norm_per_seed)
 
 ALGORITHMS = ("ddpg", "td3", "sac")
 
@@ -256,7 +257,7 @@ def make_learner(algorithm: str, obs_size: int, core: DDPGConfig,
     return TwinCriticLearner(obs_size, core, algo, seeds=seeds)
 
 
-class TwinCriticLearner:
+class TwinCriticLearner(ActorCriticViews):
     """K independent TD3 or SAC learners (one per seed) on stacked networks.
 
     Same interface as :class:`training.ddpg.DDPGLearner` (act, gradient_step, buffer,
@@ -293,14 +294,6 @@ class TwinCriticLearner:
         self._acc = torch.zeros(k, len(_STAT_NAMES))
         self._acc_count = 0
         self._actor_count = 0
-
-    def _bind(self) -> None:
-        self._pa = self.actor_net.bind(self.params)
-        self._pc = self.critic_net.bind(self.params)
-        self._ga = self.actor_net.bind(self.grads)
-        self._gc = self.critic_net.bind(self.grads)
-        self._ta = self.actor_net.bind(self.target)
-        self._tc = self.critic_net.bind(self.target)
 
     def _init_weights(self) -> None:
         c, o = self.cfg, self.obs_size

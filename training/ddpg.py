@@ -23,7 +23,8 @@ from typing import Any, Optional, Sequence
 import torch
 
 from kcs_drl_agent.policy import Actor, Critic
-from training.stacked import FlatAdam, ParamStore, StackedMLP, clip_grad_norm_per_seed
+from training.stacked import (ActorCriticViews, FlatAdam, ParamStore, StackedMLP,
+                              clip_grad_norm_per_seed)
 
 
 @dataclass
@@ -143,7 +144,7 @@ class NonFiniteLossError(FloatingPointError):
 _STAT_NAMES = ("critic_loss", "actor_loss", "q_mean", "actor_preact_abs", "actor_saturated_frac")
 
 
-class DDPGLearner:
+class DDPGLearner(ActorCriticViews):
     """K independent DDPG learners (one per seed) on stacked networks; K = 1 is one seed.
 
     Seed k has its own actor, critic, targets, Adam moments, replay buffer and generator
@@ -190,14 +191,6 @@ class DDPGLearner:
         c = self.cfg
         return (Actor(self.obs_size, c.actor_hidden, c.activation, c.action_scale_rad),
                 Critic(self.obs_size, c.critic_hidden, c.activation))
-
-    def _bind(self) -> None:
-        self._pa = self.actor_net.bind(self.params)
-        self._pc = self.critic_net.bind(self.params)
-        self._ga = self.actor_net.bind(self.grads)
-        self._gc = self.critic_net.bind(self.grads)
-        self._ta = self.actor_net.bind(self.target)
-        self._tc = self.critic_net.bind(self.target)
 
     def actor_module(self, k: int = 0) -> Actor:
         """Seed k's actor as a :class:`kcs_drl_agent.policy.Actor` (a copy, for inference)."""

@@ -202,3 +202,20 @@ class FlatAdam:
         self.exp_avg.copy_(sd["exp_avg"])
         self.exp_avg_sq.copy_(sd["exp_avg_sq"])
         self.steps = int(sd["steps"])
+
+
+class ActorCriticViews:
+    """The named views of a learner's actor and critic stacks in its three stores (weights,
+    gradients, target weights), shared by every actor-critic learner (DDPG, TD3, SAC).
+
+    Needs ``actor_net``, ``critic_net`` (:class:`StackedMLP`) and ``params``, ``grads``,
+    ``target`` (:class:`ParamStore`) on the learner; call ``_bind()`` after any of them changes.
+    """
+
+    def _bind(self) -> None:
+        self._pa = self.actor_net.bind(self.params)
+        self._pc = self.critic_net.bind(self.params)
+        self._ga = self.actor_net.bind(self.grads)
+        self._gc = self.critic_net.bind(self.grads)
+        self._ta = self.actor_net.bind(self.target)
+        self._tc = self.critic_net.bind(self.target)
