@@ -66,11 +66,11 @@ class AgentNode(Node):
             self.controller = DDPGController.from_file(path, **kwargs)
         except (PolicyLoadError, OSError, ValueError) as exc:
             raise StartupError(f"invalid parameter 'model': cannot load policy: {exc}") from None
-        self.pub = self.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
-        self.pub_status = self.create_publisher(GuidanceStatus, m.TOPIC_AGENT_STATUS,
+        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER), QOS_STREAM)
+        self.pub_status = self.create_publisher(GuidanceStatus, m.relative(m.TOPIC_AGENT_STATUS),
                                                 QOS_HISTORY)
-        self.create_subscription(WaypointPath, m.TOPIC_PATH, self._on_path, QOS_LATCHED)
-        self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
+        self.create_subscription(WaypointPath, m.relative(m.TOPIC_PATH), self._on_path, QOS_LATCHED)
+        self.create_subscription(ShipState, m.relative(m.TOPIC_STATE), self._on_state, QOS_STREAM)
         self._path = None
         self._needs_reset = False
         self._last_step = None

@@ -59,9 +59,9 @@ class ILOSNode(Node):
         except ValueError as exc:
             raise StartupError(f'invalid ILOS parameters: {exc}') from None
         enable_runtime_changes(self, self._p, apply=self._retune, check=self._config_problem)
-        self.pub = self.create_publisher(GuidanceStatus, m.TOPIC_GUIDANCE, QOS_HISTORY)
-        self.create_subscription(WaypointPath, m.TOPIC_PATH, self._on_path, QOS_LATCHED)
-        self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
+        self.pub = self.create_publisher(GuidanceStatus, m.relative(m.TOPIC_GUIDANCE), QOS_HISTORY)
+        self.create_subscription(WaypointPath, m.relative(m.TOPIC_PATH), self._on_path, QOS_LATCHED)
+        self.create_subscription(ShipState, m.relative(m.TOPIC_STATE), self._on_state, QOS_STREAM)
         self._path = None          # (start_L, waypoints_L)
         self._last_step = None
         self._finished_logged = False

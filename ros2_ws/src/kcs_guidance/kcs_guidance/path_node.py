@@ -37,8 +37,9 @@ PARAMS = [
     ParamSpec('set_start', True, "Reset the simulator to the scenario's start (position, "
               'heading, speed) before publishing the path; false = publish at once, leave the '
               'simulator alone (the scenario runner sets the start itself)', read_only=True),
-    ParamSpec('reset_service', '/simulator/reset', 'The simulator reset service '
-              '(kcs_interfaces/Reset) used by set_start', read_only=True,
+    ParamSpec('reset_service', 'simulator/reset', 'The simulator reset service '
+              "(kcs_interfaces/Reset) used by set_start; relative = in this node's namespace "
+              '(root: /simulator/reset; __ns:=/ship1: /ship1/simulator/reset)', read_only=True,
               check=lambda v: None if v.strip() else 'must not be empty'),
 ]
 
@@ -89,8 +90,8 @@ class PathNode(Node):
             raise StartupError(f"invalid parameter 'scenario': {exc}") from None
         self.scenario = scenario
         self.msg = m.waypoint_path_msg(scenario.name, scenario.start_xy_L, scenario.waypoints_L)
-        self.pub = self.create_publisher(WaypointPath, m.TOPIC_PATH, QOS_LATCHED)
-        self.pub_enu = self.create_publisher(Path, m.TOPIC_PATH_ENU, QOS_LATCHED)
+        self.pub = self.create_publisher(WaypointPath, m.relative(m.TOPIC_PATH), QOS_LATCHED)
+        self.pub_enu = self.create_publisher(Path, m.relative(m.TOPIC_PATH_ENU), QOS_LATCHED)
         self.published = False
         log = self.get_logger()
         log.info(f"scenario '{scenario.name}' from {scenario.source}: "
@@ -104,10 +105,11 @@ class PathNode(Node):
             self._publish_path('set_start is off: the simulator keeps its own start')
             return
         self.client = self.create_client(Reset, p['reset_service'])
+        self._service = self.resolve_service_name(p['reset_service'])   # for the log
         self._future = None
         self._last_wait_log = -math.inf
         self._timer = self.create_timer(0.2, self._try_reset)
-        log.info(f"waiting for {p['reset_service']} to set the ship's start")
+        log.info(f"waiting for {self._service} to set the ship's start")
 
     def _publish_path(self, why: str) -> None:
         self.pub.publish(self.msg)
@@ -117,7 +119,7 @@ class PathNode(Node):
 
     def _try_reset(self) -> None:
         """Timer: call the reset once the service is there, publish when it answered."""
-        service = self.client.srv_name
+        service = self._service
         if self._future is None:
             if not self.client.service_is_ready():
                 now = time.monotonic()

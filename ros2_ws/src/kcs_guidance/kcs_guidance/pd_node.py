@@ -43,12 +43,12 @@ class PDNode(Node):
             raise StartupError(f'invalid PD parameters: {exc}') from None
         self.add_on_set_parameters_callback(lambda ps: validate_runtime_change(self, ps))
         self.add_post_set_parameters_callback(self._apply)
-        self.pub = self.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
-        self.create_subscription(ShipState, m.TOPIC_STATE, self._on_state, QOS_STREAM)
+        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER), QOS_STREAM)
+        self.create_subscription(ShipState, m.relative(m.TOPIC_STATE), self._on_state, QOS_STREAM)
         # TRANSIENT_LOCAL, as the ILOS node publishes: the guidance of state 0 may be published
         # before this subscription matched the ILOS publisher (ILOS answers each step once, the
         # simulator only re-offers the state); the history then still brings it here.
-        self.create_subscription(GuidanceStatus, m.TOPIC_GUIDANCE, self._on_guidance,
+        self.create_subscription(GuidanceStatus, m.relative(m.TOPIC_GUIDANCE), self._on_guidance,
                                  QOS_HISTORY)
         self._states = {}       # step -> ShipState, waiting for its guidance
         self._guidance = {}     # step -> GuidanceStatus, waiting for its state

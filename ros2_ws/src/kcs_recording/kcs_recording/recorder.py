@@ -18,6 +18,12 @@ own stamp (header, Clock) when that is simulation time, else the latest simulati
 reset) does not send the bag back (see bag_io.LogClock and docs/recording.md).
 `timestamps:=receive` logs the wall time of receipt instead.
 
+Namespaces (several ships in one graph, `--ros-args -r __ns:=/ship1`): a recorder in a
+namespace records that namespace's topics under their root names (`/ship1/kcs/state` is
+written as `/kcs/state`), so that a ship's bag reads, replays and compares like any other;
+`topics` patterns are matched against those root names. A topic outside the namespace is
+recorded only when `topics` names it exactly (the default's global /clock).
+
 `~/status` (std_srvs/Trigger) answers with JSON: the output folder and, per subscribed topic,
 the messages written (`count`), the stamp of the last one (`last_stamp_ns`, null without a
 stamp) and the publishers matched (`publishers`), so that a test or a scenario runner can wait
@@ -121,6 +127,7 @@ class RecorderNode(Node):
         super().__init__('recorder')
         p = declare_parameters(self, PARAMS)
         self._patterns: List[str] = list(p['topics'])
+        self._ns = self.get_namespace().rstrip('/')   # '' in the root namespace
         self._sim_time = p['timestamps'] == 'sim'
         out = Path(p['output']).expanduser()
         if out.exists():
@@ -156,7 +163,8 @@ class RecorderNode(Node):
         except BaseException:
             self.close()
             raise
-        self.get_logger().info(f"recording {self._patterns} into '{out}' "
+        self.get_logger().info(f"recording {self._patterns} of namespace '{self._ns or '/'}' "
+                               f"into '{out}' "
                                f"(timestamps: {p['timestamps']})")
 
     # --- set-up ----------------------------------------------------------------------
@@ -173,6 +181,19 @@ class RecorderNode(Node):
     def _wanted(self, topic: str) -> bool:
         return any(fnmatch.fnmatchcase(topic, pat) for pat in self._patterns)
 
+    def _graph_name(self, topic: str) -> str:
+        """The graph's name of a recorded (root) name: in this node's namespace, but /clock."""
+        return topic if not self._ns or topic == m.TOPIC_CLOCK else self._ns + topic
+
+    def _local_name(self, graph_topic: str) -> Optional[str]:
+        """The recorded name of a graph topic: its namespace stripped; None when it is outside
+        the namespace and not named exactly in `topics`."""
+        if not self._ns:
+            return graph_topic
+        if graph_topic.startswith(self._ns + '/'):
+            return graph_topic[len(self._ns):]
+        return graph_topic if graph_topic in self._patterns else None
+
     @staticmethod
     def _default_qos(topic: str) -> QoSProfile:
         """The graph's own QoS of a project topic (kcs_sim.node_utils), deep for a reader."""
@@ -184,7 +205,7 @@ class RecorderNode(Node):
 
     def _adapted_qos(self, topic: str) -> Optional[QoSProfile]:
         """QoS that matches every current publisher of ``topic`` (None if there is none)."""
-        infos = self.get_publishers_info_by_topic(topic)
+        infos = self.get_publishers_info_by_topic(self._graph_name(topic))
         if not infos:
             return None
         reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
@@ -213,12 +234,13 @@ class RecorderNode(Node):
         self._stamped[topic] = bag_io.has_leading_stamp(self.typestore, msgtype)
         self._sub_qos[topic] = qos
         self._subs[topic] = self.create_subscription(
-            cls, topic, functools.partial(self._on_raw, topic), qos, raw=True)
+            cls, self._graph_name(topic), functools.partial(self._on_raw, topic), qos, raw=True)
 
     def _discover(self) -> None:
         """Subscribe to new matching topics; adapt QoS to publishers a subscription misses."""
-        for topic, types in self.get_topic_names_and_types():
-            if not self._wanted(topic) or not types:
+        for graph_topic, types in self.get_topic_names_and_types():
+            topic = self._local_name(graph_topic)
+            if topic is None or not self._wanted(topic) or not types:
                 continue
             msgtype = types[0]
             if topic not in self._subs:
@@ -245,7 +267,8 @@ class RecorderNode(Node):
     def _connection(self, topic: str):
         conn = self._conns.get(topic)
         if conn is None:
-            qos = [_bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            qos = [_bag_qos(i.qos_profile)
+                   for i in self.get_publishers_info_by_topic(self._graph_name(topic))]
             conn = self.writer.add_connection(topic, self._types[topic],
                                               typestore=self.typestore,
                                               offered_qos_profiles=qos)

@@ -63,9 +63,9 @@ class DisturbanceNode(Node):
         except SeaStateError as exc:
             raise StartupError(f'invalid sea: {exc}') from None
         self.sampler = SeaSampler(self.sea)
-        self.pub_sea = self.create_publisher(SeaState, m.TOPIC_SEA_STATE, QOS_LATCHED)
-        self.pub_wind = self.create_publisher(Wind, m.TOPIC_WIND, QOS_LATCHED)
-        self.pub_current = self.create_publisher(Current, m.TOPIC_CURRENT, QOS_LATCHED)
+        self.pub_sea = self.create_publisher(SeaState, m.relative(m.TOPIC_SEA_STATE), QOS_LATCHED)
+        self.pub_wind = self.create_publisher(Wind, m.relative(m.TOPIC_WIND), QOS_LATCHED)
+        self.pub_current = self.create_publisher(Current, m.relative(m.TOPIC_CURRENT), QOS_LATCHED)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._t0 = None

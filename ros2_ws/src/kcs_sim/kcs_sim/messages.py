@@ -48,6 +48,13 @@ TOPIC_TYPES = {
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
 }
 FRAME_NED = 'ned'
+
+
+def relative(topic: str) -> str:
+    """The name a node uses for a graph topic: relative ('/kcs/state' -> 'kcs/state'), so that
+    rclpy resolves it against the node's namespace (root: '/kcs/state'; `__ns:=/ship1`:
+    '/ship1/kcs/state'); /clock stays global. Bags, tests and tools name the absolute form."""
+    return topic if topic == TOPIC_CLOCK else topic.lstrip('/')
 FRAME_MAP = 'map'
 FRAME_BASE = 'base_link'
 

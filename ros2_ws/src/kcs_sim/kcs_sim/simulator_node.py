@@ -81,6 +81,10 @@ PARAMS = [
               "finished; empty = the active controller's (pd: /kcs/guidance, ddpg: "
               '/kcs/agent/status)', read_only=True,
               check=lambda v: topic_name_problem(v) if v else None),
+    ParamSpec('publish_clock', True, 'Publish /clock (global, outside any namespace): with '
+              'several namespaced ships in one graph only one simulator should (the ships step '
+              'in lockstep on their own state/command handshake, not on /clock)',
+              read_only=True),
     ParamSpec('at_path_end', 'hold', 'When the path is finished: hold (no further steps, the '
               'node stays up; ~/reset starts again), stop (no further steps, the node ends), '
               'continue (sail on)', choices=AT_PATH_END),
@@ -128,16 +132,22 @@ class SimulatorNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self.pub_clock = self.create_publisher(Clock, m.TOPIC_CLOCK, 10)
-        self.pub_state = self.create_publisher(ShipState, m.TOPIC_STATE, QOS_HISTORY)
+        self.pub_clock = (self.create_publisher(Clock, m.TOPIC_CLOCK, 10)
+                          if p['publish_clock'] else None)
+        self.pub_state = self.create_publisher(ShipState, m.relative(m.TOPIC_STATE),
+                                               QOS_HISTORY)
         self.pub_odom = None
         self._set_odom(p['publish_odom'])
-        self.create_subscription(RudderCommand, m.TOPIC_RUDDER, self._on_command, QOS_STREAM)
-        self.create_subscription(Wind, m.TOPIC_WIND, self._on_wind, QOS_LATCHED)
-        self.create_subscription(SeaState, m.TOPIC_SEA_STATE, self._on_sea_state, QOS_LATCHED)
+        self.create_subscription(RudderCommand, m.relative(m.TOPIC_RUDDER), self._on_command,
+                                 QOS_STREAM)
+        self.create_subscription(Wind, m.relative(m.TOPIC_WIND), self._on_wind, QOS_LATCHED)
+        self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE), self._on_sea_state,
+                                 QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
         for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
-            self.create_subscription(GuidanceStatus, topic,
+            # The defaults are node-relative (this ship's namespace); a name given is as given.
+            self.create_subscription(GuidanceStatus,
+                                     topic if p['finished_topic'] else m.relative(topic),
                                      lambda msg, t=topic: self._on_status(msg, t), QOS_STREAM)
         self._path_end_logged = False
 
@@ -173,7 +183,8 @@ class SimulatorNode(Node):
     def _set_odom(self, on: bool) -> None:
         """Create (on) or destroy (off) the /kcs/odom publisher."""
         if on and self.pub_odom is None:
-            self.pub_odom = self.create_publisher(Odometry, m.TOPIC_ODOM, QOS_STREAM)
+            self.pub_odom = self.create_publisher(Odometry, m.relative(m.TOPIC_ODOM),
+                                                  QOS_STREAM)
         elif not on and self.pub_odom is not None:
             self.destroy_publisher(self.pub_odom)
             self.pub_odom = None
@@ -181,7 +192,8 @@ class SimulatorNode(Node):
     def _publish(self) -> None:
         core = self.core
         t = core.time_s
-        self.pub_clock.publish(m.clock_msg(t))
+        if self.pub_clock is not None:
+            self.pub_clock.publish(m.clock_msg(t))
         self.pub_state.publish(m.ship_state_msg(
             core.state_nd, step=core.step_index, time_s=t,
             rudder_command_rad=core.last_applied.rudder_command_rad,

@@ -54,7 +54,7 @@ class WindNode(Node):
                                    seed=p['seed'])
         except ValueError as exc:
             raise StartupError(f'invalid wind parameters: {exc}') from None
-        self.pub = self.create_publisher(Wind, m.TOPIC_WIND, QOS_LATCHED)
+        self.pub = self.create_publisher(Wind, m.relative(m.TOPIC_WIND), QOS_LATCHED)
         self._t0 = None
         self._publish()   # at once: in lockstep the clock may wait for the wind
         self.create_timer(p['publish_period_s'], self._publish)
