@@ -75,7 +75,9 @@ class ReplayNode(Node):
                 self.get_logger().warning(f'not replaying {topic}: type {msgtype} unknown here '
                                           f'({exc})')
                 continue
-            self._pubs[topic] = self.create_publisher(cls, topic, self._qos(topic))
+            # Relative (/clock global): the bag's names in the root namespace, a ship's own
+            # under `__ns:=/ship1` (docs/architecture.md, several ships).
+            self._pubs[topic] = self.create_publisher(cls, m.relative(topic), self._qos(topic))
         self._synth_clock = None
         if p['publish_clock'] and not has_clock:
             self._synth_clock = self.create_publisher(msg_class(bag_io.CLOCK_TYPE),
