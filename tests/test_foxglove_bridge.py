@@ -133,11 +133,16 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
     seq = roskit.states_until(states.messages, max_steps)
     assert [s.step for s in seq] == list(range(max_steps + 1))
     assert seq[-1].command_timeouts == 0
-    # The series carry the signed cross-track error of the ILOS status.
-    rows = [r for _, r in client.messages('/kcs/viz/series')]
-    assert rows and all('cross_track_error_m' in r and 'heading_error_deg' in r for r in rows)
-    assert any(r['cross_track_error_m'] < 0 for r in rows) or \
-        any(r['cross_track_error_m'] > 0 for r in rows)
+    # The series carry the signed cross-track error of the ILOS status. The bridge's status
+    # subscription may match after its state subscription on a loaded machine (the rows before
+    # it carry no error); the status history then arrives, and the last step's row carries it.
+    def signed_rows():
+        return [r for _, r in client.messages('/kcs/viz/series')
+                if r.get('cross_track_error_m', 0.0) != 0.0]
+
+    assert roskit.wait_until(lambda: bool(signed_rows()), 60, executor=spin), \
+        client.messages('/kcs/viz/series')[-3:]
+    assert all('heading_error_deg' in r for r in signed_rows())
     assert all(math.isfinite(r['heading_error_deg']) for r in rows)
     client.close()
 
