@@ -143,7 +143,7 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
     assert roskit.wait_until(lambda: bool(signed_rows()), 60, executor=spin), \
         client.messages('/kcs/viz/series')[-3:]
     assert all('heading_error_deg' in r for r in signed_rows())
-    assert all(math.isfinite(r['heading_error_deg']) for r in rows)
+    assert all(math.isfinite(r["heading_error_deg"]) for r in signed_rows())
     client.close()
 
 
