@@ -295,16 +295,10 @@ class BatchedShipEnv:
     def _observe_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """Hook: observation of ships ``rows`` into ``self.obs`` (switching applied) from the
         agent's observation function with the config's options (``observe_batch``, the
-        episode's disturbance); returns the path errors."""
-        if self.disturbances.on:     # each ship in its own sea (training.sea_env): row by row
-            errs = [self._observe(np.array([i]), self.disturbances.disturbance(int(i)))
-                    for i in rows]
-            return {k: np.concatenate([e[k] for e in errs]) for k in errs[0]}
-        return self._observe(rows, self.cfg.disturbance)
-
-    def _observe(self, rows: np.ndarray, disturbance) -> dict[str, np.ndarray]:
-        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows,
-                                        disturbance)
+        episode's disturbance, per ship when each sails its own sea); returns the path errors."""
+        dist = ([self.disturbances.disturbance(int(i)) for i in rows] if self.disturbances.on
+                else self.cfg.disturbance)
+        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows, dist)
         self.obs[rows] = obs
         self.d_wp[rows] = err["distance_to_waypoint_L"]
         self.chi_e[rows] = chi_e

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
@@ -211,8 +211,10 @@ def observe(manager: WaypointManager, state_nd: np.ndarray, spec: ObservationSpe
 
 def extra_values_batch(spec: ObservationSpec, manager: BatchedWaypointManager,
                        err: dict[str, np.ndarray], rows: np.ndarray, states_nd: np.ndarray,
-                       disturbance: Disturbance) -> list[np.ndarray]:
-    """:func:`extra_values` for the ships ``rows`` of a batched manager, arrays in order."""
+                       disturbance: Union[Disturbance, Sequence[Disturbance]]
+                       ) -> list[np.ndarray]:
+    """:func:`extra_values` for the ships ``rows`` of a batched manager, arrays in order;
+    ``disturbance``: one for every ship, or one per row (each ship in its own sea)."""
     out = []
     onboard = None
     for name in spec.extras:
@@ -224,7 +226,9 @@ def extra_values_batch(spec: ObservationSpec, manager: BatchedWaypointManager,
             out.append(states_nd[:, DELTA].copy())
         else:                       # the onboard wind / current: the scalar formula per ship
             if onboard is None:
-                onboard = np.array([onboard_disturbance(s, disturbance) for s in states_nd])
+                each = ([disturbance] * len(states_nd) if isinstance(disturbance, Disturbance)
+                        else disturbance)
+                onboard = np.array([onboard_disturbance(s, d) for s, d in zip(states_nd, each)])
                 onboard = onboard.reshape(len(states_nd), 4)
             j = ("relative_wind_u_nd", "relative_wind_v_nd", "current_u_nd",
                  "current_v_nd").index(name)
@@ -233,7 +237,8 @@ def extra_values_batch(spec: ObservationSpec, manager: BatchedWaypointManager,
 
 
 def observe_batch(manager: BatchedWaypointManager, states_nd: np.ndarray, spec: ObservationSpec,
-                  idx: Optional[np.ndarray] = None, disturbance: Disturbance = CALM
+                  idx: Optional[np.ndarray] = None,
+                  disturbance: Union[Disturbance, Sequence[Disturbance]] = CALM
                   ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """:func:`observe` for the ships ``idx`` (default all) of a :class:`BatchedWaypointManager`.
 
