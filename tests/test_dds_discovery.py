@@ -45,7 +45,7 @@ def test_profile_covers_every_slot_of_a_domain():
 
 
 def test_recorder_and_replay_beyond_slot_31_match(node_process, ros_node, tmp_path):
-    from test_recorder import recorder_listens
+    from test_recorder import recorder_recorded
     from test_replay import START, state_bag
 
     holder = subprocess.Popen([sys.executable, '-c', HOLD, '31'], stdin=subprocess.PIPE,
@@ -58,9 +58,10 @@ def test_recorder_and_replay_beyond_slot_31_match(node_process, ros_node, tmp_pa
                            params={'output': str(tmp_path / 'second')})
         rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': 50.0,
                                                               **START})
-        assert recorder_listens(ros_node, ['/kcs/state', '/clock', '/kcs/path'], 60), \
+        assert recorder_recorded(ros_node, ['/kcs/state', '/clock', '/kcs/path'], 60), \
             rec.output() + rep.output()
         assert rep.wait_exit(60) == 0, rep.output()
+        assert 'starting without' not in rep.output(), rep.output()
     finally:
         holder.stdin.close()
         holder.wait(30)

@@ -123,6 +123,16 @@ def recorder_listens(node, topics, timeout_s: float = 20.0) -> bool:
         st['topics'].get(t, {}).get('publishers', 0) >= 1 for t in topics), timeout_s)
 
 
+def recorder_recorded(node, topics, timeout_s: float = 20.0) -> bool:
+    """Wait until the recorder wrote at least one message of each of ``topics``.
+
+    Unlike `recorder_listens` this holds once reached: a replay that matched, played and
+    exited between two status polls still counts.
+    """
+    return wait_recorder(node, lambda st: all(
+        st['topics'].get(t, {}).get('count', 0) >= 1 for t in topics), timeout_s)
+
+
 def recorder_has(node, topic: str, stamp_ns: int, timeout_s: float = 20.0) -> bool:
     """Wait until the last message the recorder wrote on ``topic`` is stamped ``stamp_ns``.
 

@@ -248,15 +248,17 @@ def test_replay_refuses_missing_and_truncated_bags(node_process, good_bag, tmp_p
 
 def test_recorded_run_replays_into_an_identical_recording(node_process, ros_node, tmp_path):
     """Replay a bag while recording it: the second bag holds the same messages and times."""
-    from test_recorder import _read_all, recorder_has, recorder_listens
+    from test_recorder import _read_all, recorder_has
 
     bag, times = state_bag(tmp_path / 'first')
     rec = node_process('kcs_recording', 'recorder', params={'output': str(tmp_path / 'second')})
     rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': 50.0, **START})
-    assert recorder_listens(ros_node, ['/kcs/state', '/clock', '/kcs/path']), rec.output()
+    # The replay starts once the recorder subscribed to each topic and is over in under a
+    # second: wait on what the recorder wrote, not on matched publishers (gone by then).
     last_ns = int(round(times[-1] * 1e9))
-    assert recorder_has(ros_node, '/kcs/state', last_ns, 30), rep.output() + rec.output()
+    assert recorder_has(ros_node, '/kcs/state', last_ns, 60), rep.output() + rec.output()
     assert rep.wait_exit(30) == 0, rep.output()
+    assert 'starting without' not in rep.output(), rep.output()
     assert rec.stop() == 0
     # Same messages at the same bag times (ties of different topics in any order).
     first = sorted((stamp, topic, t) for topic, t, stamp, _ in _read_all(bag))
