@@ -83,6 +83,46 @@ def test_verdict_needs_every_seed_in_every_condition():
     assert not verdict([r for r in rows if r["controller"] != "x_s2"])["moonshot"]  # 2 seeds
 
 
+def test_sea_state_conditions_apply_the_named_sea_and_refuse_unknown_names():
+    from kcs_guidance.paths import load_scenario
+    from kcs_guidance.runner import run_closed_loop
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_sim.sea import load_sea_states
+    from training.benchmark import in_condition, sea_conditions
+
+    conds = sea_conditions()
+    assert [c["name"] for c in conds] == [n for n in load_sea_states() if n != "calm"]
+    with pytest.raises(ValueError, match=r"unknown \['bft13'\].*known: calm"):
+        sea_conditions(["bft4", "bft13"])
+    sc = load_scenario("ellipse_calm")
+    (rough,) = sea_conditions(["bft8_c10"])
+    moved = in_condition(sc, rough)
+    assert moved.sea == load_sea_states()["bft8_c10"] and not moved.is_calm
+    assert in_condition(moved, {"name": "calm", "wind_speed_mps": 0.0,
+                                "wind_from_deg": 0.0}).sea is None
+    # The sea pushes the ship: the same controller on the same path ends elsewhere.
+    calm_end = run_closed_loop(sc, PDILOSController(), max_time_nd=20.0).states_nd[-1]
+    rough_end = run_closed_loop(moved, PDILOSController(), max_time_nd=20.0).states_nd[-1]
+    from kcs_sim.model import X, Y
+    assert np.hypot(calm_end[X] - rough_end[X], calm_end[Y] - rough_end[Y]) > 0.5   # [L]
+
+
+def test_sea_table_has_one_row_per_sea_state_and_a_column_per_controller():
+    from training.benchmark import sea_markdown
+    rows = [_row(c, n, g, k, 0.3, 8.0) for c in ("calm", "bft4", "bft8")
+            for n, g, k in (("pd_tuned", "pd_tuned", "pd"), ("x_s0", "x", "learned"))]
+    groups = [{"condition": c, "group": "x", "rms_cte_L": {"mean": 0.25, "std": 0.01},
+               "mean_abs_rudder_deg": {"mean": 7.5}, "n_completed": {"mean": 23.5}}
+              for c in ("calm", "bft4", "bft8")]
+    lines = sea_markdown({"rows": rows, "groups": groups, "suite": [{}] * 24,
+                          "sea_states": ["bft4", "bft8"]})
+    table = [ln for ln in lines if ln.startswith("| ")]
+    assert table[0] == "| sea state | pd_tuned | x |"
+    assert table[1:] == ["| bft4 | 0.300 / 8.0 / 24.0 | 0.250 / 7.5 / 23.5 |",
+                         "| bft8 | 0.300 / 8.0 / 24.0 | 0.250 / 7.5 / 23.5 |"]
+    assert sea_markdown({"rows": rows, "groups": groups, "suite": [], "sea_states": []}) == []
+
+
 def test_frontier_points_are_non_dominated():
     from training.benchmark import dominated_by_pd, pd_frontier_points
     rows = [_row("c", "a", "pd", "pd", 0.5, 5.0), _row("c", "b", "f", "pd_frontier", 0.4, 6.0),

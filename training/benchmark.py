@@ -2,12 +2,15 @@
 
     python -m training.benchmark [--out-dir docs/benchmark] [--frontier FILE]
         [--learned NAME=POLICY.json[,POLICY.json...] ...] [--no-discover]
+        [--sea-states NAME... | none]
 
 Suite: :mod:`training.heldout` (sharp corners, U-turns, long gentle curves, random
 multi-waypoint paths, the paper's ellipse and eight; 24 paths from seeds disjoint from
-training, validation/selection and PD tuning). Conditions: calm and the scenario wind
-(``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's wind model). No named sea states
-exist in ``kcs_sim`` yet; :data:`CONDITIONS` is where they go.
+training, validation/selection and PD tuning). Conditions: calm, the scenario wind
+(``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's wind model) and the named sea states
+of ``kcs_sim/sea_states.yaml`` (Beaufort 4/6/8 Blendermann wind with gusts, currents of 0.5
+and 1.0 m/s, the slow propeller; ``--sea-states`` picks some, ``none`` skips them; ``calm``
+is the first condition already).
 
 Controllers: ``pd`` (paper), ``pd_tuned`` (training/configs/pd_tuned.yaml), the PD-ILOS
 frontier (``--frontier``, written by ``python -m training.tune_pd --frontier-budgets-deg``:
@@ -18,9 +21,10 @@ policy_best.json``, grouped by ``<name>``; ``--learned`` adds groups.
 Per controller and condition: mean over the suite's paths of the RMS cross-track error [L],
 of the mean |rudder| [deg] and of the RMS rudder rate [deg/s], the paths completed, and the
 mean RMS error per kind; per learned group the mean, standard deviation (ddof 0), min and max
-over its seeds. Writes ``benchmark.json``, ``benchmark.md`` and ``pareto.png`` (RMS error
-against mean |rudder|, the PD frontier as a line) to ``--out-dir`` and prints the table and
-the moonshot verdict: a learned group whose every seed (3 or more) has a lower mean RMS error
+over its seeds. Writes ``benchmark.json``, ``benchmark.md``, ``pareto.png`` (RMS error
+against mean |rudder|, the PD frontier as a line; calm and wind) and ``sea_states.png`` (error
+and rudder of each controller across the sea states) to ``--out-dir`` and prints the tables
+and the moonshot verdict: a learned group whose every seed (3 or more) has a lower mean RMS error
 than ``pd_tuned`` at no more mean |rudder| and completes at least as many paths, in every
 condition; and, per seed, whether any PD-ILOS point (paper, tuned, frontier) dominates it.
 ``ddpg`` (the shipped policy) is one of the ``ddpg_paper`` seeds (s0's selected snapshot).
@@ -53,6 +57,7 @@ from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import Scenario, load_scenario
+from kcs_sim.sea import load_sea_states, sea_state
 from training.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
 from training.validation import run_paths
 
@@ -73,10 +78,22 @@ def _scenario_wind() -> dict[str, Any]:
             "source": "kcs_guidance scenario ellipse_wind.yaml (paper wind model)"}
 
 
-#: the sea conditions of the suite: calm and the scenario wind (no named sea states yet)
+#: the conditions before the sea states: calm and the scenario wind (paper wind model)
 CONDITIONS: tuple[Callable[[], dict[str, Any]], ...] = (
     lambda: {"name": "calm", "wind_speed_mps": 0.0, "wind_from_deg": 0.0, "source": "calm"},
     _scenario_wind)
+
+
+def sea_conditions(names: Optional[Sequence[str]] = None) -> list[dict[str, Any]]:
+    """Conditions of the named sea states (default: every one but ``calm``, a condition
+    already); an unknown name raises ValueError listing the known ones."""
+    seas = load_sea_states()
+    names = [n for n in seas if n != "calm"] if names is None else list(names)
+    unknown = [n for n in names if n not in seas]
+    if unknown:
+        raise ValueError(f"--sea-states: unknown {unknown}; known: {', '.join(seas)}")
+    return [{"name": n, "wind_speed_mps": 0.0, "wind_from_deg": 0.0, "sea_state": n,
+             "source": "kcs_sim/sea_states.yaml"} for n in names]
 
 
 @dataclass
@@ -92,9 +109,10 @@ class Entry:
 
 
 def in_condition(sc: Scenario, cond: dict[str, Any]) -> Scenario:
-    """The scenario with the condition's wind (speed m/s, direction FROM deg)."""
+    """The scenario with the condition's wind (speed m/s, direction FROM deg) or sea state."""
+    sea = sea_state(cond["sea_state"]) if cond.get("sea_state") else None
     return dataclasses.replace(sc, wind_speed_mps=float(cond["wind_speed_mps"]),
-                               wind_from_deg=float(cond["wind_from_deg"]))
+                               wind_from_deg=float(cond["wind_from_deg"]), sea=sea)
 
 
 def _pd_entry(label: str, group: str, kind: str, cfg: PDILOSConfig, source: str) -> Entry:
@@ -286,7 +304,7 @@ def _fmt_stat(s: dict[str, float], fmt: str) -> str:
 def markdown(result: dict[str, Any]) -> str:
     """The benchmark tables (one per condition), the seed groups and the verdict."""
     lines = []
-    for cond in result["conditions"]:
+    for cond in (c for c in result["conditions"] if not c.get("sea_state")):
         c = cond["name"]
         lines += [f"\n### {c}\n", "| controller | seed | completed | rms cte [L] | mean abs "
                   "rudder [deg] | rudder rate rms [deg/s] | " +
@@ -308,8 +326,44 @@ def markdown(result: dict[str, Any]) -> str:
                              f"({rms['min']:.3f}-{rms['max']:.3f}) | "
                              f"{_fmt_stat(g['mean_abs_rudder_deg'], '{:.2f}')} | "
                              f"{g['n_completed']['mean']:.1f} |")
+    lines += sea_markdown(result)
     lines += ["", "Verdict:", ""] + [f"- {s}" for s in verdict_lines(result["verdict"])]
     return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _sea_points(result: dict[str, Any]) -> dict[str, dict[str, tuple]]:
+    """{controller or learned group: {sea state: (rms mean, rms std, rudder mean, completed
+    mean)}} for the PD-ILOS rows and the learned groups' seed statistics."""
+    out: dict[str, dict[str, tuple]] = {}
+    for r in result["rows"]:
+        if r["kind"] == "pd":
+            out.setdefault(r["controller"], {})[r["condition"]] = (
+                r["rms_cte_L"], 0.0, r["mean_abs_rudder_deg"], float(r["n_completed"]))
+    for g in result["groups"]:
+        out.setdefault(g["group"], {})[g["condition"]] = (
+            g["rms_cte_L"]["mean"], g["rms_cte_L"]["std"], g["mean_abs_rudder_deg"]["mean"],
+            g["n_completed"]["mean"])
+    return out
+
+
+def sea_markdown(result: dict[str, Any]) -> list[str]:
+    """One table over the sea states: per PD-ILOS controller and learned group (seed mean),
+    the mean RMS cross-track error [L] / mean |rudder| [deg] / paths completed."""
+    seas = result.get("sea_states") or []
+    if not isinstance(seas, list) or not seas:
+        return []
+    pts = _sea_points(result)
+    lines = ["", "### sea states (kcs_sim/sea_states.yaml)", "",
+             "Each cell: RMS cte [L] / mean abs rudder [deg] / paths completed (of "
+             f"{len(result['suite'])}); learned groups: the mean over their seeds.", "",
+             "| sea state | " + " | ".join(pts) + " |", "|---|" + "---|" * len(pts)]
+    for sea in seas:
+        cells = []
+        for by_sea in pts.values():
+            v = by_sea.get(sea)
+            cells.append("-" if v is None else f"{v[0]:.3f} / {v[2]:.1f} / {v[3]:.1f}")
+        lines.append(f"| {sea} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def pareto_plot(result: dict[str, Any], path: Path) -> None:
@@ -319,7 +373,7 @@ def pareto_plot(result: dict[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    conds = [c["name"] for c in result["conditions"]]
+    conds = [c["name"] for c in result["conditions"] if not c.get("sea_state")]
     fig, axes = plt.subplots(1, len(conds), figsize=(6.5 * len(conds), 5.2), squeeze=False)
     for ax, c in zip(axes[0], conds):
         rows = [r for r in result["rows"] if r["condition"] == c]
@@ -353,18 +407,54 @@ def pareto_plot(result: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None
-              ) -> dict[str, Any]:
-    """The benchmark result dict (``benchmark.json``)."""
+def sea_plot(result: dict[str, Any], path: Path) -> bool:
+    """RMS cte and mean |rudder| against sea state: PD-ILOS controllers as lines, learned
+    groups as their seed mean with the seed spread; False when there is no sea state."""
+    seas = result.get("sea_states") or []
+    if not isinstance(seas, list) or not seas:
+        return False
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_e, ax_r) = plt.subplots(2, 1, figsize=(max(9.0, 0.55 * len(seas)), 8.0),
+                                     sharex=True)
+    x = np.arange(len(seas))
+    for i, (name, by_sea) in enumerate(_sea_points(result).items()):
+        pts = [by_sea.get(s, (np.nan,) * 4) for s in seas]
+        style = dict(color="k" if name == "pd_tuned" else ("0.55" if name.startswith("pd")
+                                                            else f"C{i % 10}"),
+                     lw=2.0 if name == "pd_tuned" else 1.0)
+        ax_e.errorbar(x, [p[0] for p in pts], yerr=[p[1] for p in pts], fmt="o-", ms=3,
+                      capsize=2, label=name, **style)
+        ax_r.plot(x, [p[2] for p in pts], "o-", ms=3, **style)
+    ax_e.set_yscale("log")
+    ax_e.set_ylabel("RMS cross-track error [L]\n(held-out suite mean)")
+    ax_r.set_ylabel("mean |rudder| [deg]")
+    ax_r.set_xticks(x, seas, rotation=60, ha="right", fontsize=8)
+    ax_e.set_title("held-out suite across the sea states of kcs_sim/sea_states.yaml")
+    for ax in (ax_e, ax_r):
+        ax.grid(alpha=0.3)
+    ax_e.legend(fontsize=7, ncol=3, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None,
+              sea: Optional[list[dict[str, Any]]] = None) -> dict[str, Any]:
+    """The benchmark result dict (``benchmark.json``); ``sea``: the sea-state conditions
+    (:func:`sea_conditions`; default none)."""
     torch.set_num_threads(1)
     suite = heldout_suite() if suite is None else suite
-    conditions = [f() for f in CONDITIONS]
+    conditions = [f() for f in CONDITIONS] + list(sea or [])
     t0 = time.perf_counter()
     rows = run_suite(entries, conditions, suite)
     return {"suite": [{"name": sc.name, "kind": k, "n_waypoints": len(sc.waypoints_L),
                        "length_L": round(sc.length_L, 3)} for k, sc in suite],
             "heldout_seeds": HELDOUT_SEEDS, "conditions": conditions,
-            "sea_states": "none in kcs_sim yet: calm and the scenario wind only",
+            "sea_states": [c["name"] for c in conditions if c.get("sea_state")],
             "controllers": [{"label": e.label, "group": e.group, "kind": e.kind,
                              "seed": e.seed, "source": e.source} for e in entries],
             "rows": rows, "groups": group_stats(rows), "verdict": verdict(rows),
@@ -415,15 +505,19 @@ def main(argv: Optional[list[str]] = None) -> int:
                     help="extra learned groups NAME=POLICY.json[,POLICY.json...]")
     ap.add_argument("--no-discover", action="store_true",
                     help="do not add the training/runs/<name>_s<k>/policy_best.json groups")
+    ap.add_argument("--sea-states", nargs="+", default=None,
+                    help="sea states of kcs_sim/sea_states.yaml (default every one but calm; "
+                         "none = calm and the scenario wind only)")
     args = ap.parse_args(argv)
     try:
         check_heldout()
         frontier = None if args.frontier == "none" else Path(args.frontier)
+        sea = [] if args.sea_states == ["none"] else sea_conditions(args.sea_states)
         entries = build_entries(frontier, _parse_learned(args.learned), not args.no_discover)
     except (ValueError, PolicyLoadError, OSError, SystemExit) as exc:
         print(f"benchmark: {exc}", file=sys.stderr)
         return 2
-    result = benchmark(entries)
+    result = benchmark(entries, sea=sea)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "benchmark.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -431,9 +525,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     (out / "benchmark.md").write_text(
         "# Held-out benchmark (`python -m training.benchmark`)\n\n" + md)
     pareto_plot(result, out / "pareto.png")
+    wrote = [out / "benchmark.json", out / "benchmark.md", out / "pareto.png"]
+    if sea_plot(result, out / "sea_states.png"):
+        wrote.append(out / "sea_states.png")
     print(md)
-    print(f"wrote {out / 'benchmark.json'}, {out / 'benchmark.md'}, {out / 'pareto.png'} "
-          f"({result['wall_s']} s)")
+    print(f"wrote {', '.join(map(str, wrote))} ({result['wall_s']} s)")
     return 0
 
 
