@@ -164,3 +164,36 @@ def test_default_env_draws_and_turns_are_todays():
     turns = np.degrees(np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(d[:, 1], d[:, 0]))))))
     assert turns.min() >= 80 - 1e-9 and turns.max() <= 130 + 1e-9
     assert math.isfinite(turns.sum())
+
+
+def test_a_residual_run_saves_and_validates_a_residual_policy(tmp_path):
+    """The residual config's policy file carries its action (mode, bound, PD-ILOS base), so
+    the training's validation and the agent run PD-ILOS plus the correction, not the
+    correction alone as an absolute rudder."""
+    from kcs_guidance.controllers import PDILOSConfig, PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from training.config import load_config
+    from training.train import REPO_ROOT, Trainer
+
+    cfg = load_config(REPO_ROOT / "training/configs/ddpg_residual.yaml")
+    cfg.total_steps, cfg.num_envs = 480, 8
+    cfg.log_interval_steps, cfg.checkpoint_interval_steps = 160, 0
+    cfg.validation.interval_steps = cfg.validation.start_after_steps = 480
+    cfg.validation.n_paths, cfg.validation.n_episodes = 1, 2
+    cfg.ddpg.learning_starts = 64
+    tr = Trainer(cfg, tmp_path / "run", progress=False)
+    tr.run()
+    ctrl = DDPGController.from_file(tmp_path / "run" / "policy_final", action_mode="residual")
+    assert ctrl.action == cfg.env.action_spec and ctrl.action.residual_limit_deg == 5.0
+    # With the correction zeroed, the loaded controller is the base PD-ILOS exactly, and the
+    # validation figures of the run came from the same composition.
+    with torch.no_grad():
+        for p in ctrl.actor.parameters():
+            p.zero_()
+    zero = DDPGController(ctrl.actor, ctrl.spec, ctrl.metadata)
+    base = PDILOSController(PDILOSConfig(**cfg.env.residual_pd_ilos))
+    a = run_closed_loop("ellipse_calm", zero, max_time_nd=30.0)
+    b = run_closed_loop("ellipse_calm", base, max_time_nd=30.0)
+    np.testing.assert_array_equal(a.rudder_cmd_rad, b.rudder_cmd_rad)
+    val = tr.validate(0)
+    assert val["mean_abs_rudder_deg"] < 30.0     # an absolute reading saturates at 35 deg

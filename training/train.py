@@ -74,16 +74,24 @@ def git_dirty() -> Optional[bool]:
         return None
 
 
+def _action_metadata(cfg: TrainConfig) -> dict[str, Any]:
+    """The policy JSON's ``action`` entry: the env's residual ActionSpec (the controller
+    rebuilds the PD-ILOS base from it), else the absolute entry (as shipped)."""
+    if cfg.env.action_spec.residual:
+        return cfg.env.action_spec.to_dict()
+    return {"definition": ("delta_c_rad = tanh(actor(obs)) * action_scale_rad"
+                           + (" (actor: the mean of SAC's Gaussian, the deterministic "
+                              "action)" if cfg.algorithm == "sac" else "")),
+            "limit_deg": math.degrees(cfg.ddpg.action_scale_rad)}
+
+
 def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str, Any]:
     """Metadata stored beside the actor weights (observation, controller, config, commit)."""
     meta = {
         "name": cfg.name,
         "algorithm": cfg.algorithm,
         "observation": cfg.env.observation_spec.to_dict(),
-        "action": {"definition": ("delta_c_rad = tanh(actor(obs)) * action_scale_rad"
-                                  + (" (actor: the mean of SAC's Gaussian, the deterministic "
-                                     "action)" if cfg.algorithm == "sac" else "")),
-                   "limit_deg": math.degrees(cfg.ddpg.action_scale_rad)},
+        "action": _action_metadata(cfg),
         "dt_nd": cfg.env.dt_nd,
         "controller": {"switch_radius_L": cfg.controller.switch_radius_L,
                        "final_radius_L": cfg.controller.final_radius_L},
@@ -305,8 +313,9 @@ class Trainer:
         sr = mdp_success_rate(actor, self.cfg.env, v.n_episodes, seed=v.seed + 1)
         spec = self.cfg.env.observation_spec
         c = self.cfg.controller
+        act = self.cfg.env.action_spec     # residual: the controller adds the PD-ILOS base
         paths = run_paths(lambda: DDPGController(actor, spec, None, c.switch_radius_L,
-                                                 c.final_radius_L), self._val_paths)
+                                                 c.final_radius_L, action=act), self._val_paths)
         res = {"env_steps": self.env_steps, "success_rate": sr["success_rate"],
                "all_completed": paths["all_completed"], "n_completed": paths["n_completed"],
                "rms_cte_L": paths["rms_cte_L"], "max_cte_L": paths["max_cte_L"],
