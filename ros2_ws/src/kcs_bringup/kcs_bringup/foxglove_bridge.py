@@ -25,18 +25,20 @@ from rosgraph_msgs.msg import Clock
 from kcs_bringup import foxglove_core as fc
 from kcs_sim import messages as m
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, ParamSpec, StartupError,
-                                ThrottledWarnings, declare_parameters, run_node)
+                                ThrottledWarnings, declare_parameters,
+                                enable_runtime_changes, run_node)
 
 PARAMS = [
     ParamSpec('host', '127.0.0.1', 'Address the WebSocket server binds to (127.0.0.1: this '
-              'machine only; 0.0.0.0 serves every interface)', read_only=True,
+              'machine only; 0.0.0.0 serves every interface; read-only: the server is bound at '
+              'start)', read_only=True,
               check=lambda v: None if v.strip() else 'must not be empty'),
-    ParamSpec('port', 8765, 'TCP port of the WebSocket server (0: any free port)', 0, 65535,
-              read_only=True),
+    ParamSpec('port', 8765, 'TCP port of the WebSocket server (0: any free port; read-only: '
+              'the server is bound at start)', 0, 65535, read_only=True),
     ParamSpec('lookahead_L', fc.LOOKAHEAD_L, 'ILOS lookahead distance drawn [L] (the ilos '
-              "node's lookahead_L)", 0.01, 100.0),
+              "node's lookahead_L; `param set`: drawn from the next state)", 0.01, 100.0),
     ParamSpec('discovery_period_s', 1.0, 'Wall seconds between searches for new ship '
-              'namespaces', 0.1, 60.0, read_only=True),
+              'namespaces (read-only: the timer is fixed at start)', 0.1, 60.0, read_only=True),
 ]
 
 
@@ -57,6 +59,7 @@ class FoxgloveBridge(Node):
     def __init__(self) -> None:
         super().__init__('foxglove_bridge')
         self._p = declare_parameters(self, PARAMS)
+        enable_runtime_changes(self, self._p)   # lookahead_L is read at each state
         self._warn = ThrottledWarnings(self.get_logger())
         host, port = self._p['host'], self._p['port']
         try:

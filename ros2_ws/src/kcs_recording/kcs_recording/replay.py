@@ -12,7 +12,9 @@ published latched; the other topics RELIABLE with a deep history. `start_delay_s
 subscribers time to match before the first message (`wait_for_subscribers:=N` starts as soon
 as every publisher has N matched subscribers, start_delay_s being then the longest wait).
 With `loop:=true` the bag starts over after its last message, otherwise the node exits 0 once
-everything was published and acknowledged. A missing, unfinished, truncated or foreign
+everything was published and acknowledged. `ros2 param set /replay rate 4.0` changes the
+speed from that moment on (kcs_recording.playback), `loop` is read at the end of each pass;
+the other parameters are read-only. A missing, unfinished, truncated or foreign
 recording is refused at start with a message naming the file (exit 2).
 """
 from __future__ import annotations
@@ -27,17 +29,20 @@ from rclpy.qos import QoSProfile
 
 from kcs_recording import bag_io
 from kcs_sim import messages as m
+from kcs_recording.playback import PlaybackClock
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
-                                declare_parameters, qos_like, run_node)
+                                declare_parameters, enable_runtime_changes, qos_like, run_node)
 from kcs_recording.recorder import HISTORY_TOPICS, LATCHED_DEPTH, LATCHED_TOPICS, msg_class
 
 PARAMS = [
     ParamSpec('bag', '', 'rosbag2 folder to replay, e.g. runs/ellipse_calm_pd', read_only=True,
               check=lambda v: None if v.strip() else 'is required (-p bag:=runs/NAME)'),
-    ParamSpec('rate', 1.0, 'Replay speed: bag seconds per wall second', 1e-3, 1e6,
-              read_only=True),
-    ParamSpec('loop', False, 'Start over after the last message', read_only=True),
-    ParamSpec('publish_clock', True, 'Publish /clock (from the bag)', read_only=True),
+    ParamSpec('rate', 1.0, 'Replay speed: bag seconds per wall second (`param set`: from that '
+              'moment on)', 1e-3, 1e6),
+    ParamSpec('loop', False, 'Start over after the last message (`param set`: decides at the '
+              'end of the current pass)'),
+    ParamSpec('publish_clock', True, 'Publish /clock (from the bag) (read-only: the '
+              'publishers are made at start)', read_only=True),
     ParamSpec('start_delay_s', 1.0, 'Wall seconds between start-up and the first message, for '
               'subscribers to match (with wait_for_subscribers: the longest wait)', 0.0, 3600.0,
               read_only=True),
@@ -55,6 +60,9 @@ class ReplayNode(Node):
         super().__init__('replay')
         p = declare_parameters(self, PARAMS)
         self._p = p
+        self.clock = PlaybackClock(p['rate'])
+        # rate re-anchors the schedule now; loop is read at the end of each pass
+        enable_runtime_changes(self, self._p, apply=self._retime)
         try:
             self.info = bag_io.open_bag(p['bag'])
         except bag_io.BagError as exc:
@@ -109,11 +117,17 @@ class ReplayNode(Node):
         except Exception:
             return []
 
+    def _retime(self, values: dict) -> None:
+        if values['rate'] != self.clock.rate:
+            self.clock.set_rate(values['rate'], time.monotonic())
+            self.get_logger().info(f"rate {values['rate']:g} from now on")
+
     # --- playback ------------------------------------------------------------------------
-    def _wait_until(self, executor, due: float) -> bool:
-        """Serve callbacks until the monotonic time ``due``; False once the context is down."""
+    def _wait_until(self, executor, due) -> bool:
+        """Serve callbacks until the monotonic time ``due`` (a number, or a callable read
+        again after each callback: a rate change moves it); False once the context is down."""
         while self.context.ok():
-            left = due - time.monotonic()
+            left = (due() if callable(due) else due) - time.monotonic()
             if left <= 0.0:
                 return True
             executor.spin_once(timeout_sec=min(left, _MAX_WAIT_S))
@@ -136,19 +150,19 @@ class ReplayNode(Node):
 
     def play(self, executor) -> None:
         """Publish the bag (over and over with loop); returns when done or shut down."""
-        rate = self._p['rate']
         if not self._wait_for_start(executor):
             return
         passes = 0
         while True:
             t0_bag: Optional[int] = None
             last_clock: Optional[int] = None
-            t0_wall = time.monotonic()
             try:
                 for topic, _, stamp_ns, data in bag_io.iter_raw(self.info.path):
                     if t0_bag is None:
                         t0_bag = stamp_ns
-                    if not self._wait_until(executor, t0_wall + (stamp_ns - t0_bag) * 1e-9 / rate):
+                        self.clock.start(time.monotonic(), stamp_ns)
+                    if not self._wait_until(executor,
+                                            lambda: self.clock.due_wall_s(stamp_ns)):
                         return
                     if self._synth_clock is not None and stamp_ns != last_clock:
                         self._synth_clock.publish(m.clock_msg(stamp_ns * 1e-9))

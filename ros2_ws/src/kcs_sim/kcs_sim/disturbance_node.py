@@ -10,7 +10,8 @@ Publishes, on simulation time (the node runs on /clock):
 The sea comes from a named state of ``kcs_sim/sea_states.yaml`` (`sea_state`), or, with
 `sea_state` empty, from the other parameters. Every parameter but `publish_period_s` may be
 changed at run time (`ros2 param set /disturbance speed_mps 12.0`); a change is validated as a
-whole sea state (:mod:`kcs_sim.sea`) and refused with the field named. A bad start-up value
+whole sea state (:mod:`kcs_sim.sea`) and refused with the field named; while `sea_state` names
+a state, a change of the parameters it overrides is refused (it would be ignored). A bad start-up value
 exits with status 2. `ros2 run kcs_sim wind` (the plain wind node) still exists.
 """
 from __future__ import annotations
@@ -29,7 +30,7 @@ from kcs_sim.wind import GUST_MODELS
 
 PARAMS = [
     ParamSpec('sea_state', '', 'Name of a sea state of kcs_sim/sea_states.yaml (empty: the '
-              'parameters below)'),
+              'parameters below; while it names one, `param set` of those is refused)'),
     ParamSpec('wind_model', 'paper', 'Wind load model', choices=WIND_LOAD_MODELS),
     ParamSpec('speed_mps', 0.0, 'Mean wind speed at 10 m [m/s]'),
     ParamSpec('from_direction_deg', 0.0, 'Direction the wind comes FROM, NED, clockwise from '
@@ -47,8 +48,8 @@ PARAMS = [
     ParamSpec('tidal_period_s', 0.0, 'Tidal period [s] (0 = no tide)'),
     ParamSpec('tidal_phase_deg', 0.0, 'Tidal phase at t = 0 [deg]'),
     ParamSpec('propeller_rps', c.PROP_REV_S, 'Propeller revolutions [rev/s] (design 1.925)'),
-    ParamSpec('publish_period_s', 1.0, 'Simulation time between wind/current samples [s]',
-              0.01, 3600.0, read_only=True),
+    ParamSpec('publish_period_s', 1.0, 'Simulation time between wind/current samples [s] '
+              '(read-only: the timer is fixed at start)', 0.01, 3600.0, read_only=True),
 ]
 
 
@@ -103,12 +104,20 @@ class DisturbanceNode(Node):
                                                inp['current_to_rad'], stamp_s))
 
     def _validate(self, params) -> SetParametersResult:
+        """on-set: each value checked, then the whole sea state; with a named `sea_state`
+        the other sea parameters would be ignored, so a change of them is refused."""
         result = validate_runtime_change(self, params)
         if not result.successful:
             return result
         merged = dict(self._p)
         merged.update({p.name: (float(p.value) if isinstance(self._p.get(p.name), float)
                                 and isinstance(p.value, int) else p.value) for p in params})
+        ignored = sorted(p.name for p in params if p.name != 'sea_state'
+                         and merged['sea_state'] and merged[p.name] != self._p[p.name])
+        if ignored:
+            return SetParametersResult(successful=False, reason=(
+                f"refused: {', '.join(ignored)} would be ignored while sea_state is "
+                f"'{merged['sea_state']}' (set sea_state to '' first)"))
         try:
             self._pending = sea_from_parameters(merged)
         except SeaStateError as exc:

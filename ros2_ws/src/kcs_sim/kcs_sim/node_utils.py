@@ -100,8 +100,19 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
     return None
 
 
+READ_ONLY_NOTE = ' (read-only: fixed at start)'
+
+
+def description_of(spec: ParamSpec) -> str:
+    """The description `ros2 param describe` shows: a read-only parameter says so (with its
+    own reason when the spec's text gives one, else "fixed at start")."""
+    if spec.read_only and 'read-only' not in spec.description:
+        return spec.description + READ_ONLY_NOTE
+    return spec.description
+
+
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    desc = ParameterDescriptor(description=description_of(spec), read_only=spec.read_only)
     if spec.choices is not None:
         desc.additional_constraints = f'one of {list(spec.choices)}'
     if isinstance(spec.default, float) and spec.min is not None and spec.max is not None:
@@ -139,7 +150,7 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> Dict[str, Any]
 def _declare_one(node: Node, spec: ParamSpec) -> Any:
     """Declare one parameter (no range, writable), validate it, then set its full descriptor."""
     desc = _descriptor(spec)
-    plain = ParameterDescriptor(description=spec.description)
+    plain = ParameterDescriptor(description=description_of(spec))
     # A double accepts an integer (`-p speed_up:=20`), as users type it: rclpy would refuse
     # the override ("expecting type 'DOUBLE'"); check_value still refuses a non-number.
     plain.dynamic_typing = desc.dynamic_typing = isinstance(spec.default, float)

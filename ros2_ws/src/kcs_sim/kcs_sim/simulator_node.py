@@ -44,12 +44,16 @@ INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
 
 
 PARAMS = [
-    ParamSpec('initial_x_north_m', 0.0, 'Initial position north of the origin (NED) [m]'),
-    ParamSpec('initial_y_east_m', 0.0, 'Initial position east of the origin (NED) [m]'),
+    ParamSpec('initial_x_north_m', 0.0, 'Initial position north of the origin (NED) [m] '
+              '(read-only: the start of the run; ~/reset moves the ship)', read_only=True),
+    ParamSpec('initial_y_east_m', 0.0, 'Initial position east of the origin (NED) [m] '
+              '(read-only: the start of the run; ~/reset moves the ship)', read_only=True),
     ParamSpec('initial_heading_rad', 0.0,
-              'Initial heading psi, NED, clockwise from north [rad]', -2 * math.pi, 2 * math.pi),
+              'Initial heading psi, NED, clockwise from north [rad] (read-only: the start of '
+              'the run; ~/reset turns the ship)', -2 * math.pi, 2 * math.pi, read_only=True),
     ParamSpec('initial_surge_mps', c.U_DES_MPS,
-              'Initial forward speed u (design speed 12.35 m/s = u\' 1) [m/s]',
+              'Initial forward speed u (design speed 12.35 m/s = u\' 1) [m/s]; also the speed '
+              'of a ~/reset with surge_mps 0 (`param set`: from the next such reset)',
               0.1 * c.U_DES_MPS, 2.0 * c.U_DES_MPS),
     ParamSpec('step_period_s', STEP_PERIOD_S,
               'Simulated time between published states = controller decision period [s]',

@@ -191,3 +191,19 @@ class WindModel:
         """Advance by ``dt_s`` >= 0 [s] and return the wind then."""
         dt = _finite("dt_s", dt_s, 0.0)
         return self.sample(self._t_s + dt)
+
+
+def wind_model_from_parameters(p: dict) -> WindModel:
+    """The :class:`WindModel` of the wind node's parameter values (``speed_mps``,
+    ``from_direction_deg`` FROM, NED [deg], ``gust_model``, ``gust_std_mps`` (0 with
+    ``spectrum``: the NORSOK level), ``gust_time_constant_s``, ``direction_std_deg``, ``seed``).
+
+    Raises ValueError naming the field (e.g. a spectrum without mean wind)."""
+    gust_std = p["gust_std_mps"]
+    if p["gust_model"] == "none" or (p["gust_model"] == "spectrum" and gust_std == 0.0):
+        gust_std = None
+    return WindModel(mean_speed_mps=p["speed_mps"],
+                     from_dir_rad=math.radians(p["from_direction_deg"]),
+                     gust_model=p["gust_model"], gust_std_mps=gust_std,
+                     gust_time_constant_s=p["gust_time_constant_s"],
+                     direction_std_rad=math.radians(p["direction_std_deg"]), seed=p["seed"])
