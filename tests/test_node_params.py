@@ -81,7 +81,7 @@ def test_ilos_param_set_applies_the_new_lookahead(default_context):
 
 
 @pytest.mark.ros_args('-p', 'policy:=elsewhere.json')
-def test_agent_decision_period_is_checked_at_run_time_and_a_misspelt_override_named(
+def test_agent_decision_period_is_read_only_and_a_misspelt_override_named(
         default_context):
     from kcs_drl_agent.agent_node import AgentNode
     from kcs_sim.node_utils import unknown_overrides
@@ -89,11 +89,12 @@ def test_agent_decision_period_is_checked_at_run_time_and_a_misspelt_override_na
     node = AgentNode()
     try:
         assert unknown_overrides(node) == ['policy']
-        for bad in (float('nan'), -1.0, 0.0, 1e300, math.inf):
-            assert not _set(node, 'decision_period_s', bad).successful, bad
+        for bad in (float('nan'), -1.0, 0.0, 1e300, math.inf, 4):
+            # read-only: the shipped (absolute) policy does not use it, so a change would
+            # change nothing (tests/test_param_changes.py)
+            refused = _set(node, 'decision_period_s', bad)
+            assert not refused.successful and 'read-only' in refused.reason, bad
         assert node._p['decision_period_s'] == pytest.approx(0.3 * 18.6, rel=0.01)
-        assert _set(node, 'decision_period_s', 4).successful   # an integer for a double
-        assert node._p['decision_period_s'] == 4.0
         assert not _set(node, 'model', 'x.json').successful    # read-only
         rng = node.describe_parameter('decision_period_s').floating_point_range
         assert rng and rng[0].to_value == 600.0

@@ -5,8 +5,8 @@ Subscribes /kcs/path (kcs_interfaces/WaypointPath, latched) and /kcs/state
 (kcs_interfaces/RudderCommand, source "ddpg", step k) and /kcs/agent/status
 (kcs_interfaces/GuidanceStatus: its own waypoint progress and errors, the controller's
 ``last_errors``; desired_heading_rad carries the active segment's course).
-`ros2 param set agent decision_period_s` applies from the next state; the others are
-read-only.
+Every parameter is read-only (`param set` says so): the policy, its configuration and the
+hold time (which an absolute policy does not use) are fixed at start.
 Everything is :class:`kcs_drl_agent.controller.DDPGController`, the object the in-process
 evaluation drives. Weights load safely (safetensors); a missing, truncated or mismatched file
 ends the node at start with a message naming the file (exit 2), never a random policy. A
@@ -26,14 +26,16 @@ from kcs_sim import messages as m
 from kcs_sim.model import X, Y
 from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
-                                enable_runtime_changes, run_node)
+                                run_node)
 
 
 PARAMS = [
     ParamSpec('model', '', 'Policy metadata file (<name>.json beside <name>.safetensors); '
               'empty = the shipped policy', read_only=True),
     ParamSpec('decision_period_s', 0.3 * c.TIME_SCALE_S,
-              'Hold time of each command; equals the simulator step_period_s [s]', 0.01, 600.0),
+              'Hold time of each command; equals the simulator step_period_s [s] (read-only: '
+              'fixed at start, as the simulator step; an absolute policy does not use it, a '
+              "residual one's PD-ILOS base integrates with it)", 0.01, 600.0, read_only=True),
     ParamSpec('switch_radius_L', 0.0, 'Circle of acceptance of intermediate waypoints [L]; '
               '0 = the value in the policy metadata', 0.0, 100.0, read_only=True),
     ParamSpec('observation', '', 'Observation components the agent is configured for, comma '
@@ -54,8 +56,6 @@ class AgentNode(Node):
         super().__init__('agent')
         p = declare_parameters(self, PARAMS)
         self._p = p
-        # decision_period_s is read at each state: `ros2 param set` applies from the next one
-        enable_runtime_changes(self, self._p)
         path = p['model'] or str(default_policy_path())
         kwargs = {'switch_radius_L': p['switch_radius_L']} if p['switch_radius_L'] > 0 else {}
         if p['observation'].strip():

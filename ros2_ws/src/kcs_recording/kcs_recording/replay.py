@@ -179,9 +179,13 @@ class ReplayNode(Node):
             except bag_io.BagError as exc:
                 raise StartupError(str(exc)) from None
             passes += 1
-            if not self._p['loop'] or t0_bag is None:
+            if not self._another_pass(t0_bag is not None):
                 break
         self._finish(passes)
+
+    def _another_pass(self, played_something: bool) -> bool:
+        """At the end of a pass: start over? (`loop` as it is now; never for an empty bag)"""
+        return bool(self._p['loop']) and played_something
 
     def _finish(self, passes: int) -> None:
         # Reliable delivery of the tail to the subscribers before the publishers go away.
