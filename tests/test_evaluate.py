@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from training.evaluate import CASES, evaluate, ratios
+from training.evaluate import _table, CASES, evaluate, ratios
 from kcs_guidance.controllers import PDILOSController
 from training.tune_pd import score, tune
 from training.validation import random_paths
@@ -41,6 +41,26 @@ def test_evaluate_reports_every_case_and_the_success_rate():
     assert "ellipse_calm_ddpg_over_pd" in out["ratios"]
     pd_q = [c for c in out["cases"] if c["controller"] == "pd" and c["path"].startswith("q")]
     assert all(c["completed"] for c in pd_q)
+    _assert_fault_table_is_training_faults(out["faults"])
+
+
+def _assert_fault_table_is_training_faults(faults: dict) -> None:
+    """evaluate's fault section: PD-ILOS and DDPG under latency 0/1/3 steps and 10 % drops,
+    the very rows `python -m training.faults --json` prints (issue 13)."""
+    import contextlib
+    import io
+    import json
+
+    from training import faults as tf
+
+    assert {(r["controller"], r["condition"]) for r in faults["rows"]} == {
+        (c, label) for c in ("pd", "ddpg") for label in
+        ("none", "latency 1 step", "latency 3 steps", "10 % drops")}
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert tf.main(["--json"]) == 0
+    assert json.loads(json.dumps(faults["rows"])) == json.loads(printed.getvalue())
+    assert tf.table(faults["rows"]) in _table({"cases": [], "faults": faults})
 
 
 def test_ratios_divide_rms_cte():

@@ -3,7 +3,7 @@
     python -m training.evaluate [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
         [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich]] [--write-metadata]
         [--rich-policy PATH] [--test-paths 20] [--scenario-files A.yaml B.yaml ...]
-        [--sea-states NAME... | none] [--sea-plot PNG]
+        [--sea-states NAME... | none] [--sea-plot PNG] [--no-faults]
 
 In-process (``kcs_guidance.runner.run_closed_loop``, metrics of ``kcs_guidance.metrics``):
 quadrant_1..quadrant_4 (single waypoints, calm), ellipse and eight, calm and wind (the wind
@@ -23,6 +23,10 @@ The held-out benchmark with the Pareto plot is ``python -m training.benchmark``.
 ``sea_states`` (issue 10, ``training.robustness``): every controller on the ellipse, the eight
 and the held-out test paths in every named sea state of ``kcs_sim/sea_states.yaml`` (or those
 of ``--sea-states``; ``none`` skips it); ``--sea-plot PNG`` draws the error against sea state.
+
+``faults`` (issue 13, ``training.faults``, the same code as ``python -m training.faults``):
+PD-ILOS and DDPG under command latency 0/1/3 steps and 10 % dropped commands (seeds 0, 1, 2),
+hold limit 3 steps, on quadrant_1, ellipse_calm, eight_calm; ``--no-faults`` skips it.
 
 ``--write-metadata`` stores the figures in the policy's JSON (``evaluation``); the weights and
 their sha256 are untouched.
@@ -106,7 +110,8 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
 def evaluate(policy: Optional[str] = None, pd_tuned: Optional[str] = None,
              controllers: tuple[str, ...] = ("pd", "pd_tuned", "ddpg"), episodes: int = 200,
              rich_policy: Optional[str] = None, test_paths: int = 20,
-             sea_states: Optional[tuple[str, ...]] = None) -> dict[str, Any]:
+             sea_states: Optional[tuple[str, ...]] = None,
+             faults: bool = True) -> dict[str, Any]:
     """The evaluation dict printed by ``--json``."""
     torch.set_num_threads(1)
     factories = make_factories(policy, pd_tuned, list(controllers), rich_policy)
@@ -150,6 +155,9 @@ def evaluate(policy: Optional[str] = None, pd_tuned: Optional[str] = None,
     if sea_states != ("none",):
         from training.robustness import robustness
         out["sea_states"] = robustness(factories, scen if test_paths > 0 else [], sea_states)
+    if faults:
+        from training.faults import fault_table
+        out["faults"] = fault_table(policy=policy)
     return out
 
 
@@ -209,6 +217,12 @@ def _table(result: dict) -> str:
         for group in ("ellipse", "eight", "test_paths"):
             if result["sea_states"]["n_test_paths"] or group != "test_paths":
                 lines += ["", f"sea states, {group}:", table_text(result["sea_states"], group)]
+    if "faults" in result:
+        from training.faults import table as fault_table_text
+        f = result["faults"]
+        lines += ["", f"command faults (hold limit {f['hold_limit_steps']} steps, drops: mean "
+                  f"over seeds {', '.join(map(str, f['seeds']))}; python -m training.faults):",
+                  fault_table_text(f["rows"])]
     return "\n".join(lines)
 
 
@@ -247,6 +261,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--sea-states", nargs="+", default=None,
                     help="sea states of kcs_sim/sea_states.yaml (default all; none = skip)")
     ap.add_argument("--sea-plot", default=None, help="PNG of the error against sea state")
+    ap.add_argument("--no-faults", action="store_true",
+                    help="leave out the command-fault table (training.faults)")
     ap.add_argument("--write-metadata", action="store_true",
                     help="store the figures in the policy's JSON metadata")
     args = ap.parse_args(argv)
@@ -255,7 +271,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     try:
         result = evaluate(args.policy, args.pd_tuned, tuple(args.controllers), args.episodes,
                           args.rich_policy, args.test_paths,
-                          None if args.sea_states is None else tuple(args.sea_states))
+                          None if args.sea_states is None else tuple(args.sea_states),
+                          faults=not args.no_faults)
     except ValueError as exc:  # a bad option or file, named in the message
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2

@@ -1,7 +1,10 @@
 """How PD-ILOS and DDPG degrade under command faults (issue 13), in process.
 
     python -m training.faults [--scenarios ellipse_calm eight_calm quadrant_1]
-        [--hold-limit-steps 3] [--seeds 0 1 2] [--json]
+        [--hold-limit-steps 3] [--seeds 0 1 2] [--policy PATH] [--json]
+
+``python -m training.evaluate`` reports the same table (section ``faults``, from
+:func:`fault_table` with these defaults); ``--no-faults`` leaves it out there.
 
 Each case runs the controller against :class:`kcs_sim.simulator_core.SimulatorCore` with a
 :class:`kcs_sim.faults.FaultStage`: the same command path as the ROS simulator node with its
@@ -31,6 +34,10 @@ from kcs_sim.faults import FaultConfig, FaultStage
 from kcs_sim.model import DELTA, X, Y, initial_state
 from kcs_sim.simulator_core import SimulatorCore
 
+DEFAULT_SCENARIOS = ('quadrant_1', 'ellipse_calm', 'eight_calm')
+DEFAULT_SEEDS = (0, 1, 2)
+DEFAULT_HOLD_LIMIT_STEPS = 3
+CONTROLLERS = ('pd', 'ddpg')
 #: (label, FaultConfig without seed) of the table
 CONDITIONS = (('none', FaultConfig()), ('latency 1 step', FaultConfig(latency_steps=1)),
               ('latency 3 steps', FaultConfig(latency_steps=3)),
@@ -62,12 +69,12 @@ def run_with_faults(scenario, controller, faults: FaultConfig, hold_limit_steps:
 
 
 def case_row(scenario: str, name: str, label: str, faults: FaultConfig, seeds: Sequence[int],
-             hold_limit_steps: int) -> Dict[str, Any]:
+             hold_limit_steps: int, policy: Optional[str] = None) -> Dict[str, Any]:
     """The metrics of one controller and condition on one scenario (mean over seeds when the
-    condition drops commands)."""
+    condition drops commands); ``policy``: the DDPG policy file (None: the shipped one)."""
     rows = []
     for seed in (seeds if faults.drop_probability > 0 else [0]):
-        ctrl = PDILOSController() if name == 'pd' else DDPGController.from_file()
+        ctrl = PDILOSController() if name == 'pd' else DDPGController.from_file(policy)
         cfg = FaultConfig(faults.latency_steps, faults.drop_probability, seed,
                           faults.freeze_at_step)
         run = run_with_faults(scenario, ctrl, cfg, hold_limit_steps)
@@ -81,6 +88,18 @@ def case_row(scenario: str, name: str, label: str, faults: FaultConfig, seeds: S
     for key in ('rms_cte_L', 'max_cte_L', 'mean_abs_rudder_deg', 'time_s', 'misses'):
         out[key] = float(np.mean([r[key] for r in rows]))
     return out
+
+
+def fault_table(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
+                seeds: Sequence[int] = DEFAULT_SEEDS,
+                hold_limit_steps: int = DEFAULT_HOLD_LIMIT_STEPS,
+                policy: Optional[str] = None) -> Dict[str, Any]:
+    """Every scenario x controller (pd, ddpg) x condition (CONDITIONS): the rows of the
+    degradation table with the settings they were made with."""
+    rows = [case_row(sc, name, label, cfg, seeds, hold_limit_steps, policy)
+            for sc in scenarios for name in CONTROLLERS for label, cfg in CONDITIONS]
+    return {'scenarios': list(scenarios), 'seeds': list(seeds),
+            'hold_limit_steps': hold_limit_steps, 'rows': rows}
 
 
 def table(rows: List[Dict[str, Any]]) -> str:
@@ -98,14 +117,13 @@ def table(rows: List[Dict[str, Any]]) -> str:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m training.faults',
                                  description=__doc__.split('\n\n')[0])
-    ap.add_argument('--scenarios', nargs='+',
-                    default=['quadrant_1', 'ellipse_calm', 'eight_calm'])
-    ap.add_argument('--hold-limit-steps', type=int, default=3)
-    ap.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
+    ap.add_argument('--scenarios', nargs='+', default=list(DEFAULT_SCENARIOS))
+    ap.add_argument('--hold-limit-steps', type=int, default=DEFAULT_HOLD_LIMIT_STEPS)
+    ap.add_argument('--seeds', type=int, nargs='+', default=list(DEFAULT_SEEDS))
+    ap.add_argument('--policy', default=None, help='DDPG policy .json (default shipped)')
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
-    rows = [case_row(sc, name, label, cfg, args.seeds, args.hold_limit_steps)
-            for sc in args.scenarios for name in ('pd', 'ddpg') for label, cfg in CONDITIONS]
+    rows = fault_table(args.scenarios, args.seeds, args.hold_limit_steps, args.policy)['rows']
     print(json.dumps(rows, indent=1) if args.json else table(rows))
     return 0
 
