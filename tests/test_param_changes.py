@@ -490,3 +490,18 @@ def test_param_services_of_a_running_node(node_process, ros_node, tmp_path, name
         res = _service_set(ros_node, set_client, spec.name, old)   # the next one from the start
         assert res.successful, (spec.name, res.reason)
     assert proc.alive(), proc.output()[-2000:]
+
+
+def test_a_rate_change_while_playing_neither_jumps_nor_stalls():
+    """kcs_recording.playback: before the change the old rate, after it the new one, and the
+    bag time reached at the change is where the new schedule starts."""
+    from kcs_recording.playback import PlaybackClock
+    clock = PlaybackClock(1.0)
+    clock.start(100.0, 5_000_000_000)                       # bag 5 s due at wall 100 s
+    assert clock.due_wall_s(7_000_000_000) == pytest.approx(102.0)
+    clock.set_rate(4.0, 101.0)                              # at wall 101 s: bag 6 s reached
+    assert clock.bag_ns_at(101.0) == pytest.approx(6e9)
+    assert clock.due_wall_s(6_000_000_000) == pytest.approx(101.0)
+    assert clock.due_wall_s(10_000_000_000) == pytest.approx(102.0)   # 4 bag s in 1 wall s
+    with pytest.raises(ValueError, match='rate'):
+        clock.set_rate(0.0, 102.0)
