@@ -42,6 +42,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -282,15 +283,22 @@ def verdict(rows: list[dict[str, Any]], reference: str = "pd_tuned") -> dict[str
 
 
 def verdict_lines(v: dict[str, Any]) -> list[str]:
-    """The verdict in words, one line per learned group and a final line."""
+    """The verdict in words, one line per learned group and a final line; conditions are
+    named only where some seed beats the reference."""
     lines = []
     for group, g in v["groups"].items():
-        parts = [f"{c}: {d['seeds_beating_reference']}/{d['n_seeds']} seeds beat "
-                 f"{v['reference']} at no more rudder, {d['seeds_not_dominated_by_pd']}/"
-                 f"{d['n_seeds']} off the PD frontier" for c, d in g["conditions"].items()]
+        conds = g["conditions"]
+        won = [c for c, d in conds.items() if d["seeds_beating_reference"] == d["n_seeds"]]
+        some = [f"{c} {d['seeds_beating_reference']}/{d['n_seeds']}" for c, d in conds.items()
+                if 0 < d["seeds_beating_reference"]]
+        off = sum(d["seeds_not_dominated_by_pd"] > 0 for d in conds.values())
         note = "" if g["n_seeds"] >= v["min_seeds"] else f" (fewer than {v['min_seeds']} seeds)"
-        lines.append(f"{group}{note}: " + "; ".join(parts)
-                     + (" -> MOONSHOT MET" if g["moonshot"] else " -> not met"))
+        lines.append(
+            f"{group}{note}: every seed beats {v['reference']} at no more rudder in "
+            f"{len(won)} of {len(conds)} conditions; seeds beating it: "
+            + (", ".join(some) if some else "none, in any condition")
+            + f"; a seed off the PD frontier in {off} of {len(conds)} conditions"
+            + (" -> MOONSHOT MET" if g["moonshot"] else " -> not met"))
     lines.append("moonshot (a learned group below tuned PD-ILOS at no more rudder, in calm and "
                  f"each condition, {v['min_seeds']}/{v['min_seeds']} seeds or more): "
                  + ("MET" if v["moonshot"] else "NOT MET"))
@@ -407,6 +415,10 @@ def pareto_plot(result: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+#: matplotlib's cycle without its grey (C7), which is the paper PD's colour here
+_LEARNED_COLOURS = tuple(f"C{i}" for i in range(10) if i != 7)
+
+
 def sea_plot(result: dict[str, Any], path: Path) -> bool:
     """RMS cte and mean |rudder| against sea state: PD-ILOS controllers as lines, learned
     groups as their seed mean with the seed spread; False when there is no sea state."""
@@ -423,7 +435,7 @@ def sea_plot(result: dict[str, Any], path: Path) -> bool:
     for i, (name, by_sea) in enumerate(_sea_points(result).items()):
         pts = [by_sea.get(s, (np.nan,) * 4) for s in seas]
         style = dict(color="k" if name == "pd_tuned" else ("0.55" if name.startswith("pd")
-                                                            else f"C{i % 10}"),
+                                                            else _LEARNED_COLOURS[i % 9]),
                      lw=2.0 if name == "pd_tuned" else 1.0)
         ax_e.errorbar(x, [p[0] for p in pts], yerr=[p[1] for p in pts], fmt="o-", ms=3,
                       capsize=2, label=name, **style)
@@ -458,7 +470,8 @@ def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] 
             "controllers": [{"label": e.label, "group": e.group, "kind": e.kind,
                              "seed": e.seed, "source": e.source} for e in entries],
             "rows": rows, "groups": group_stats(rows), "verdict": verdict(rows),
-            "wall_s": round(time.perf_counter() - t0, 1)}
+            "wall_s": round(time.perf_counter() - t0, 1),
+            "load_average_at_end": [round(x, 2) for x in os.getloadavg()]}
 
 
 def scenario_file_cases(files: Sequence[str], factories: dict[str, Callable[[], Any]],
@@ -505,10 +518,20 @@ def main(argv: Optional[list[str]] = None) -> int:
                     help="extra learned groups NAME=POLICY.json[,POLICY.json...]")
     ap.add_argument("--no-discover", action="store_true",
                     help="do not add the training/runs/<name>_s<k>/policy_best.json groups")
+    ap.add_argument("--from-json", default=None, metavar="BENCHMARK.json",
+                    help="only write the tables and plots again from a saved result")
     ap.add_argument("--sea-states", nargs="+", default=None,
                     help="sea states of kcs_sim/sea_states.yaml (default every one but calm; "
                          "none = calm and the scenario wind only)")
     args = ap.parse_args(argv)
+    if args.from_json:
+        try:
+            result = json.loads(Path(args.from_json).read_text())
+            result["verdict"] = verdict(result["rows"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"benchmark: {args.from_json}: not a benchmark result ({exc})", file=sys.stderr)
+            return 2
+        return write_outputs(result, Path(args.out_dir))
     try:
         check_heldout()
         frontier = None if args.frontier == "none" else Path(args.frontier)
@@ -517,8 +540,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     except (ValueError, PolicyLoadError, OSError, SystemExit) as exc:
         print(f"benchmark: {exc}", file=sys.stderr)
         return 2
-    result = benchmark(entries, sea=sea)
-    out = Path(args.out_dir)
+    return write_outputs(benchmark(entries, sea=sea), Path(args.out_dir))
+
+
+def write_outputs(result: dict[str, Any], out: Path) -> int:
+    """benchmark.json, benchmark.md, pareto.png and sea_states.png in ``out``; prints the
+    tables and the verdict."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "benchmark.json").write_text(json.dumps(result, indent=2) + "\n")
     md = markdown(result)
