@@ -47,8 +47,8 @@ from typing import Any, Optional, Sequence
 import torch
 
 from kcs_drl_agent.policy import Actor, Critic, _mlp
-from training.ddpg import (DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer, _stack,
-                           _STAT_NAMES)
+from training.ddpg import (DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer,
+                           _STAT_NAMES, randn_rows)
 from training.stacked import (ActorCriticViews, FlatAdam, ParamStore, StackedMLP,
                               clip_grad_norm_per_seed)
 
@@ -97,7 +97,7 @@ class SACConfig:
 
 def _randn(lrn: "TwinCriticLearner", shape: tuple[int, ...]) -> torch.Tensor:
     """(K, *shape) standard normal draws, seed k's from its own generator."""
-    return _stack([torch.randn(shape, generator=g) for g in lrn.generators])
+    return randn_rows(shape, lrn.generators)
 
 
 class TD3:

@@ -18,9 +18,16 @@ only; the validation passes and the final plot of a real run add a little);
 ``full_run_estimate_cpu_s`` the same from this process's CPU time (one thread: the wall time
 on an otherwise idle core; on a shared machine the wall figure also holds the waits).
 ``ensemble``: ``--ensemble-k`` seeds (default 8) trained at once on stacked networks for
-``--steps`` transitions each; ``steps_per_s_per_seed`` is each seed's throughput,
-``ratio_vs_single`` = k x steps_per_s_per_seed / ours_steps_per_s (seeds trained per unit of
-time, against one seed alone; target >= 4 for k = 8).
+``--steps`` transitions each, against one seed alone over the same ``--steps``;
+``ratio_vs_single`` = k x (per-seed env steps/s of the ensemble) / (env steps/s of one seed
+alone): seeds trained per unit of time (target >= 4 for k = 8, i.e. k seeds in one process
+cost at most k / 4 times one seed). Both are measured in this run, after an untimed warm-up of
+each, in ``--ensemble-repeats`` pairs of blocks (one lone-seed block, one ensemble block, their
+order alternating so that a drift of the machine's load hits both alike); each pair gives a
+ratio, and the section reports the median ratio with the lowest and highest
+(``ratio_min``/``ratio_max``), the medians of both throughputs, the same ratio from CPU time
+(``ratio_vs_single_cpu``: this process's CPU seconds, which leave out the waits of a shared
+machine) and ``load_average`` (``os.getloadavg()`` before and after the section).
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -33,6 +40,8 @@ if __package__ in (None, ""):  # started as a file path: the modules import each
 
 import argparse
 import json
+import os
+import statistics
 import sys
 import tempfile
 import time
@@ -42,7 +51,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from training.config import load_config
+from training.config import ConfigError, load_config
 from training.env import ShipWaypointEnv
 from training.train import REPO_ROOT, Trainer
 
@@ -66,6 +75,38 @@ def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> tuple[floa
                 last_log = tr.env_steps
         return (tr.env_steps / (time.perf_counter() - t0),
                 tr.env_steps / (time.process_time() - c0))
+
+
+def _load() -> list[float]:
+    """The 1, 5 and 15 minute load averages of the machine (``os.getloadavg``)."""
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def bench_ensemble(config: str, steps: int, k: int, repeats: int) -> dict:
+    """The ``ensemble`` section: k seeds at once against one seed alone, ``repeats`` pairs of
+    blocks of ``steps`` transitions per seed (the order within a pair alternating), after an
+    untimed warm-up of each kind; median and range of the per-pair ratios (module docstring)."""
+    seeds = list(range(k))
+    warm = min(steps, 4_000)
+    bench_ours(load_config(config), warm)              # compiled kernels, allocator, caches
+    bench_ours(load_config(config), warm, seeds=seeds)
+    load_before = _load()
+    single, ens = [], []
+    for r in range(repeats):
+        for kind in ((1, k) if r % 2 == 0 else (k, 1)):
+            res = bench_ours(load_config(config), steps, seeds=None if kind == 1 else seeds)
+            (single if kind == 1 else ens).append(res)
+    ratios = [k * e[0] / s[0] for s, e in zip(single, ens)]
+    cpu_ratios = [k * e[1] / s[1] for s, e in zip(single, ens)]
+    per_seed = statistics.median(e[0] for e in ens)
+    return {"k": k, "steps_per_s_per_seed": round(per_seed, 1),
+            "total_steps_per_s": round(k * per_seed, 1),
+            "single_steps_per_s": round(statistics.median(s[0] for s in single), 1),
+            "ratio_vs_single": round(statistics.median(ratios), 2),
+            "ratio_min": round(min(ratios), 2), "ratio_max": round(max(ratios), 2),
+            "ratio_vs_single_cpu": round(statistics.median(cpu_ratios), 2),
+            "repeats": repeats, "steps_per_block": steps,
+            "load_average": {"before": load_before, "after": _load()}}
 
 
 def bench_sb3(cfg, steps: int, train_freq: int, gradient_steps: int) -> float:
@@ -97,11 +138,22 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--ensemble-k", type=int, default=8,
                     help="seeds of the ensemble timing (0: skip it)")
+    ap.add_argument("--ensemble-repeats", type=int, default=5,
+                    help="pairs of (one seed, ensemble) timing blocks; the median ratio is "
+                         "reported")
     ap.add_argument("--sb3-stock", action="store_true",
                     help="also time SB3 with train_freq=1, gradient_steps=1")
     args = ap.parse_args(argv)
+    if args.steps < 1 or args.ensemble_k < 0 or args.ensemble_repeats < 1:
+        print("bench_train: need --steps >= 1, --ensemble-k >= 0 and --ensemble-repeats >= 1",
+              file=sys.stderr)
+        return 2
     torch.set_num_threads(1)
-    cfg = load_config(args.config)
+    try:
+        cfg = load_config(args.config)
+    except ConfigError as exc:
+        print(exc, file=sys.stderr)
+        return 2
     full = cfg.total_steps
     try:
         import stable_baselines3  # noqa: F401
@@ -109,6 +161,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print("stable-baselines3 is not installed: pip install stable-baselines3==2.9.2 "
               "(requirements/bench.lock)", file=sys.stderr)
         return 1
+    load_start = _load()
     ours, ours_cpu = bench_ours(load_config(args.config), args.steps)
     d = cfg.ddpg
     sb3 = bench_sb3(cfg, args.steps, d.train_every_transitions, d.gradient_steps)
@@ -117,13 +170,10 @@ def main(argv: Optional[list[str]] = None) -> int:
            "full_run_estimate_cpu_s": round(full / ours_cpu, 1),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
-           "config": str(args.config)}
+           "config": str(args.config), "load_average_start": load_start}
     if args.ensemble_k > 0:
-        k = args.ensemble_k
-        per_seed, _ = bench_ours(load_config(args.config), args.steps, seeds=list(range(k)))
-        out["ensemble"] = {"k": k, "steps_per_s_per_seed": round(per_seed, 1),
-                           "total_steps_per_s": round(k * per_seed, 1),
-                           "ratio_vs_single": round(k * per_seed / ours, 2)}
+        out["ensemble"] = bench_ensemble(args.config, args.steps, args.ensemble_k,
+                                         args.ensemble_repeats)
     if args.sb3_stock:
         stock = bench_sb3(cfg, args.steps, 1, 1)
         out["sb3_stock_steps_per_s"] = round(stock, 1)

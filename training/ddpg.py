@@ -115,8 +115,9 @@ class ReplayBuffer:
     def sample(self, batch_size: int, generators: Sequence[torch.Generator]):
         """(obs, action, reward, next_obs, terminated), each (K, batch, .); seed k's rows drawn
         uniformly from its own buffer with its own generator."""
-        idx = _stack([torch.randint(0, self.size, (batch_size,), generator=g)
-                      for g in generators])
+        idx = torch.empty((self.k, batch_size), dtype=torch.int64)
+        for row, g in zip(idx, generators):      # = torch.randint(0, size, (batch,), g)
+            row.random_(0, self.size, generator=g)
         d = self.data.view(-1, self.data.shape[2]).index_select(
             0, (idx + self._offsets).view(-1)).view(self.k, batch_size, -1)
         o = self.obs_size
@@ -132,9 +133,13 @@ class ReplayBuffer:
         self.pos, self.size = int(sd["pos"]), n
 
 
-def _stack(tensors: list[torch.Tensor]) -> torch.Tensor:
-    """torch.stack, without the copy for one tensor."""
-    return tensors[0].unsqueeze(0) if len(tensors) == 1 else torch.stack(tensors)
+def randn_rows(shape: tuple[int, ...], generators: Sequence[torch.Generator]) -> torch.Tensor:
+    """(K, *shape) standard normal draws, row k from ``generators[k]``: row k equals
+    ``torch.randn(shape, generator=generators[k])`` (each row drawn in place, no stack copy)."""
+    out = torch.empty((len(generators), *shape))
+    for row, g in zip(out, generators):
+        row.normal_(generator=g)
+    return out
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -221,7 +226,7 @@ class DDPGLearner(ActorCriticViews):
         pre, _ = self.actor_net.forward(self._pa, x)
         a = torch.tanh(pre)
         if explore and c.noise_sigma_rad > 0:
-            noise = _stack([torch.randn(a.shape[1:], generator=g) for g in self.generators])
+            noise = randn_rows(tuple(a.shape[1:]), self.generators)
             a = a + (c.noise_mu_rad / c.action_scale_rad + c.noise_sigma_action * noise)
             a = a.clamp_(-1.0, 1.0)
         return a.reshape(-1, 1), pre.reshape(-1, 1)

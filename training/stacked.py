@@ -101,18 +101,19 @@ class StackedMLP:
         h = x
         for i in range(self.n_layers):
             z = _affine(h, params[2 * i], params[2 * i + 1])
-            if i < self.n_layers - 1:
-                h = torch.tanh(z) if self.activation == "tanh" else torch.relu(z)
+            if i < self.n_layers - 1:      # in place: z is not kept (fewer live buffers)
+                h = z.tanh_() if self.activation == "tanh" else z.relu_()
                 acts.append(h)
             else:
                 h = z
         return h, acts
 
     def _act_grad(self, g: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-        """g * f'(z) from the activation output h: tanh' = 1 - h^2, relu' = [h > 0]."""
+        """g * f'(z) from the activation output h: tanh' = 1 - h^2, relu' = [h > 0].
+        In place on g (``backward`` passes only the fresh product of its last matmul)."""
         if self.activation == "tanh":
-            return torch.addcmul(g, g, h * h, value=-1.0)
-        return g * (h > 0)
+            return g.addcmul_(g, h * h, value=-1.0)
+        return g.mul_(h > 0)
 
     def backward(self, params: list[torch.Tensor], acts: list[torch.Tensor], g: torch.Tensor,
                  grads: Optional[list[torch.Tensor]] = None, weight_rows: slice = slice(None),
@@ -136,7 +137,11 @@ class StackedMLP:
                     torch.bmm(hi.transpose(1, 2), gi, out=grads[2 * i])
                 torch.sum(gi, dim=1, keepdim=True, out=grads[2 * i + 1])
             if i > 0:
-                g = torch.bmm(g, params[2 * i].transpose(1, 2))
+                w = params[2 * i]
+                if w.shape[2] == 1:         # an outer product: one rounding per element
+                    g = g * w.transpose(1, 2)
+                else:
+                    g = torch.bmm(g, w.transpose(1, 2))
             elif input_rows is not None:
                 w = params[0][:, input_cols]
                 if w.shape[1] == 1:
@@ -181,7 +186,6 @@ class FlatAdam:
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = torch.zeros_like(param)
         self.exp_avg_sq = torch.zeros_like(param)
-        self._denom = torch.zeros_like(param)
         self.steps = 0
 
     def step(self) -> None:
@@ -191,7 +195,9 @@ class FlatAdam:
         bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
         self.exp_avg.lerp_(self.grad, 1.0 - b1)
         self.exp_avg_sq.mul_(b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
-        denom = torch.sqrt(self.exp_avg_sq, out=self._denom).div_(bc2_sqrt).add_(self.eps)
+        # the denominator overwrites the gradient, which the moments no longer need (the
+        # next backward writes every element anew): one flat buffer fewer in the cache
+        denom = torch.sqrt(self.exp_avg_sq, out=self.grad).div_(bc2_sqrt).add_(self.eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
 
     def state_dict(self) -> dict:
