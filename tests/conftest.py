@@ -91,7 +91,22 @@ def pytest_report_header(config):
             f"FASTRTPS_DEFAULT_PROFILES_FILE={os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')}")
 
 
+# The `ros2` front-end's graph daemon (tools/ros2_daemon.py) that a test starts by a `ros2 param`
+# call exits soon after the suite even if the stop below were missed.
+os.environ.setdefault('KCS_ROS2_DAEMON_IDLE_S', '300')
+
+
+def _stop_ros2_daemon() -> None:
+    """Stop the graph daemon of this session's domain (the front-end's or ros2cli's)."""
+    import shutil
+    import subprocess
+
+    if shutil.which('ros2'):
+        subprocess.run(['ros2', 'daemon', 'stop'], capture_output=True, timeout=60)
+
+
 def pytest_sessionfinish(session, exitstatus):
+    _stop_ros2_daemon()
     left = roskit.stop_all()
     if left:
         print(f'\nconftest: node processes left running after the suite (now killed): {left}')

@@ -9,9 +9,13 @@ It behaves like the real command for the verbs this project's README uses:
     ros2 node list, ros2 topic list [-t], ros2 topic echo TOPIC [--once], ros2 topic hz TOPIC
                                             (tools/ros2_introspect.py)
 
-A node that is not in the graph is answered "Node not found" once the graph was watched for
-it (ros2_introspect.wait_for_node: once the visible graph stayed unchanged for 2 s); the
-service wait only starts once the node is there.
+    ros2 daemon start|stop|status           the graph daemon (tools/ros2_daemon.py)
+
+`param`, `node list` and `topic list` ask a daemon that stays in the graph (started in the
+background on first use, one per user and ROS_DOMAIN_ID, exits after 15 min idle), so an
+unknown node is answered "Node not found" from an already-discovered graph at once; a fresh
+process would have to watch the graph for 2 s first (ros2_introspect.GraphWatch), which is
+what `--no-daemon` (or KCS_ROS2_NO_DAEMON=1) does.
 
 Error words and exit codes follow ros2cli (Jazzy): "Package 'x' not found" and
 "No executable found" with exit code 1; `run` passes the executable's exit code through
@@ -27,12 +31,13 @@ import sys
 from typing import Any, Optional, Sequence
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import ros2_introspect  # noqa: E402  (beside this file; no package of its own)
+import ros2_daemon  # noqa: E402  (beside this file; no package of its own)
+import ros2_introspect  # noqa: E402
 
 FULL_INSTALL_HINT = (
     "ros2 {verb}: not available in this environment (ROS 2 from PyPI wheels has no ros2cli).\n"
-    "This front-end supports 'ros2 run', 'ros2 param get|set|list', 'ros2 node list' and\n"
-    "'ros2 topic list|echo|hz'; for the rest use a full\n"
+    "This front-end supports 'ros2 run', 'ros2 param get|set|list', 'ros2 node list',\n"
+    "'ros2 topic list|echo|hz' and 'ros2 daemon start|stop|status'; for the rest use a full\n"
     "ROS 2 Jazzy install (Ubuntu 24.04, ROS apt repository), where the real ros2 is used."
 )
 
@@ -130,45 +135,22 @@ def describe_parameter_value(pv) -> str:
     return f'{label} {value}'
 
 
-def _call_parameter_service(node_name: str, srv_type, srv_suffix: str, request,
-                            timeout_s: float):
-    import rclpy
-
-    if not node_name.startswith('/'):
-        node_name = '/' + node_name
-    rclpy.init()
-    try:
-        node = rclpy.create_node('_ros2_param_frontend', start_parameter_services=False)
-        if not ros2_introspect.wait_for_node(node, node_name, timeout_s):
-            raise RuntimeError('Node not found')
-        client = node.create_client(srv_type, f'{node_name}/{srv_suffix}')
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise RuntimeError('Node not found')
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-        if not future.done() or future.result() is None:
-            raise RuntimeError(f"Exception while calling service of node '{node_name}'")
-        return future.result()
-    finally:
-        rclpy.try_shutdown()
-
-
 def cmd_param(args: argparse.Namespace) -> int:
     from rcl_interfaces.msg import Parameter
     from rcl_interfaces.srv import GetParameters, SetParameters
 
     if args.param_verb == 'get':
         req = GetParameters.Request(names=[args.parameter_name])
-        res = _call_parameter_service(args.node_name, GetParameters, 'get_parameters', req,
-                                      args.timeout)
+        res = ros2_introspect.call_parameter_service(args.node_name, 'GetParameters', req,
+                                                     args.timeout, args.no_daemon)
         if not res.values:
             raise RuntimeError('Parameter not set')
         print(describe_parameter_value(res.values[0]))
         return 0
     value = to_parameter_value(parse_parameter_value(args.value))
     req = SetParameters.Request(parameters=[Parameter(name=args.parameter_name, value=value)])
-    res = _call_parameter_service(args.node_name, SetParameters, 'set_parameters', req,
-                                  args.timeout)
+    res = ros2_introspect.call_parameter_service(args.node_name, 'SetParameters', req,
+                                                 args.timeout, args.no_daemon)
     result = res.results[0]
     if result.successful:
         print('Set parameter successful')
@@ -202,13 +184,15 @@ def build_parser() -> argparse.ArgumentParser:
     for p in (get, setp):
         p.add_argument('--timeout', type=float, default=5.0,
                        help='Seconds to wait for the node (default 5)')
+        ros2_introspect.add_no_daemon(p)
     ros2_introspect.add_parsers(sub, psub)
+    ros2_daemon.add_parser(sub)
     return parser
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    known = {'run', 'param', 'node', 'topic', '-h', '--help'}
+    known = {'run', 'param', 'node', 'topic', 'daemon', '-h', '--help'}
     if argv and argv[0] not in known:
         print(FULL_INSTALL_HINT.format(verb=argv[0]), file=sys.stderr)
         return 1

@@ -11,7 +11,9 @@ one sorted name a line (`-t` adds ` [pkg/msg/Type]`); `topic echo` each message 
 followed by `---`; `topic hz` every second `average rate: R` and
 `\\tmin: As max: Bs std dev: Cs window: N` (wall time); `param list NODE` each name indented
 by two spaces. Nodes whose name starts with `_` (this front-end's own) are hidden, as ros2cli
-hides them. No daemon: the graph is discovered for about a second (`--spin-time`).
+hides them. `node list`, `topic list` and `param` ask the front-end's daemon
+(tools/ros2_daemon.py, started on first use; `--no-daemon` discovers the graph here instead,
+until it stays the same for 0.6 s, at most `--spin-time`).
 """
 from __future__ import annotations
 
@@ -58,29 +60,63 @@ def full_node_names(node) -> List[str]:
     return sorted(set(names))
 
 
+class GraphWatch:
+    """When the visible graph last changed, and whether a named node is there or absent by now.
+
+    Pure (no rclpy): ``update`` gets the sorted node names seen at ``now_s`` (monotonic
+    seconds). A node not in the graph is "absent" once other nodes are visible (the graph was
+    seen and the node is not in it) and the names stayed the same for NODE_SEARCH_S (no node
+    still arriving); an empty graph counts as settled after ``empty_after_s`` unchanged.
+    A process that keeps a GraphWatch (the daemon, tools/ros2_daemon.py) answers at once
+    once its graph has been quiet; a fresh process waits out NODE_SEARCH_S first.
+    """
+
+    def __init__(self, now_s: float, empty_after_s: float = math.inf) -> None:
+        self.names: Tuple[str, ...] = ()
+        self.changed_at_s = now_s
+        self.empty_after_s = empty_after_s
+
+    def update(self, names, now_s: float) -> None:
+        names = tuple(names)
+        if names != self.names:          # still discovering: the quiet window starts again
+            self.names, self.changed_at_s = names, now_s
+
+    def quiet_for_s(self, now_s: float) -> float:
+        return now_s - self.changed_at_s
+
+    def verdict(self, wanted: str, now_s: float) -> Optional[bool]:
+        """True: ``wanted`` ('/ns/name') is there; False: it is absent; None: wait and see."""
+        if wanted in self.names:
+            return True
+        quiet_s = self.quiet_for_s(now_s)
+        if (self.names and quiet_s >= NODE_SEARCH_S) or quiet_s >= self.empty_after_s:
+            return False
+        return None
+
+
+def absolute_name(node_name: str) -> str:
+    return node_name if node_name.startswith('/') else '/' + node_name
+
+
 def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
     """True as soon as ``node_name`` ('/name' or 'name') is in the graph, else False.
 
-    No daemon holds the graph here, so a new participant needs a moment to discover it (on
-    this loopback-only set-up at once, or after 1.5-2 s on a loaded machine). "Not there" is
-    concluded NODE_SEARCH_S after other nodes became visible (the graph was seen and the node
-    is not in it) and stayed the same (no node still arriving); while nothing is visible it
-    waits up to ``timeout_s``.
+    Without a daemon a new participant needs a moment to discover the graph (on this
+    loopback-only set-up at once, or after 1.5-2 s on a loaded machine): "not there" follows
+    the rule of GraphWatch, an empty graph is waited on up to ``timeout_s``.
     """
     import rclpy
 
-    wanted = node_name if node_name.startswith('/') else '/' + node_name
+    wanted = absolute_name(node_name)
     start = time.monotonic()
-    last, changed_at = (), None
+    watch = GraphWatch(start, empty_after_s=timeout_s)
     while True:
-        names = tuple(full_node_names(node))
-        if wanted in names:
-            return True
         now = time.monotonic()
-        if names != last:          # still discovering: the window starts again
-            last, changed_at = names, now
-        settled = bool(names) and now - changed_at >= NODE_SEARCH_S
-        if now - start >= timeout_s or settled:
+        watch.update(full_node_names(node), now)
+        verdict = watch.verdict(wanted, now)
+        if verdict is not None:
+            return verdict
+        if now - start >= timeout_s:
             return False
         rclpy.spin_once(node, timeout_sec=0.05)
 
@@ -99,25 +135,33 @@ def _discover(session: _Session, seconds: float) -> None:
             return
 
 
-def cmd_node_list(args) -> int:
+def graph_names(args) -> Tuple[List[str], List[Tuple[str, List[str]]]]:
+    """(node names, [(topic, types)]) of the graph: from the daemon, else discovered here."""
+    import ros2_daemon
+
+    if not args.no_daemon:
+        answer = ros2_daemon.ask({'op': 'graph', 'spin_time': args.spin_time},
+                                 args.spin_time + 30.0)
+        if answer is not None and 'nodes' in answer:
+            return answer['nodes'], [(n, t) for n, t in answer['topics']]
     session = _Session()
     try:
         _discover(session, args.spin_time)
-        for name in full_node_names(session.node):
-            print(name)
+        return (full_node_names(session.node),
+                sorted(session.node.get_topic_names_and_types()))
     finally:
         session.close()
+
+
+def cmd_node_list(args) -> int:
+    for name in graph_names(args)[0]:
+        print(name)
     return 0
 
 
 def cmd_topic_list(args) -> int:
-    session = _Session()
-    try:
-        _discover(session, args.spin_time)
-        for name, types in sorted(session.node.get_topic_names_and_types()):
-            print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    finally:
-        session.close()
+    for name, types in graph_names(args)[1]:
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
 
 
@@ -253,37 +297,58 @@ def cmd_topic_hz(args) -> int:
         session.close()
 
 
-def list_parameters(session: _Session, node_name: str, timeout_s: float) -> List[str]:
+def call_parameter_service(node_name: str, srv_name: str, request, timeout_s: float,
+                           no_daemon: bool = False):
+    """Call NODE's rcl_interfaces service ``srv_name`` ('GetParameters', ...); its response.
+
+    Through the daemon (tools/ros2_daemon.py) where one runs or can be started, else from a
+    participant of this process. RuntimeError('Node not found') if the node is not there.
+    """
+    import ros2_daemon
+
+    node_name = absolute_name(node_name)
+    suffix = ''.join('_' + ch.lower() if ch.isupper() else ch for ch in srv_name)[1:]
+    srv_type = f'rcl_interfaces/srv/{srv_name}'
+    if not no_daemon:
+        response = ros2_daemon.call_service(node_name, f'{node_name}/{suffix}', srv_type,
+                                            request, timeout_s)
+        if response is False:
+            raise RuntimeError('Node not found')
+        if response is not None:
+            return response
+    session = _Session()
+    try:
+        if not wait_for_node(session.node, node_name, timeout_s):
+            raise RuntimeError('Node not found')
+        client = session.node.create_client(message_class(srv_type), f'{node_name}/{suffix}')
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError('Node not found')
+        future = client.call_async(request)
+        session.rclpy.spin_until_future_complete(session.node, future, timeout_sec=timeout_s)
+        if not future.done() or future.result() is None:
+            raise RuntimeError(f"Exception while calling service of node '{node_name}'")
+        return future.result()
+    finally:
+        session.close()
+
+
+def list_parameters(node_name: str, args) -> List[str]:
     from rcl_interfaces.srv import ListParameters
 
-    client = session.node.create_client(ListParameters, f'{node_name}/list_parameters')
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        raise RuntimeError(f"Wait for service timed out waiting for parameter services for "
-                           f"node {node_name}")
-    future = client.call_async(ListParameters.Request())
-    session.rclpy.spin_until_future_complete(session.node, future, timeout_sec=timeout_s)
-    if future.result() is None:
-        raise RuntimeError(f"Exception while calling service of node '{node_name}'")
-    return sorted(future.result().result.names)
+    res = call_parameter_service(node_name, 'ListParameters', ListParameters.Request(),
+                                 args.timeout, args.no_daemon)
+    return sorted(res.result.names)
 
 
 def cmd_param_list(args) -> int:
-    session = _Session()
-    try:
-        if args.node_name:
-            name = args.node_name if args.node_name.startswith('/') else '/' + args.node_name
-            if not wait_for_node(session.node, name, args.timeout):
-                raise RuntimeError('Node not found')
-            for p in list_parameters(session, name, args.timeout):
-                print(f'  {p}')
-            return 0
-        _discover(session, args.spin_time)
-        for name in full_node_names(session.node):
-            print(f'{name}:')
-            for p in list_parameters(session, name, args.timeout):
-                print(f'  {p}')
-    finally:
-        session.close()
+    if args.node_name:
+        for p in list_parameters(args.node_name, args):
+            print(f'  {p}')
+        return 0
+    for name in graph_names(args)[0]:
+        print(f'{name}:')
+        for p in list_parameters(name, args):
+            print(f'  {p}')
     return 0
 
 
@@ -309,7 +374,14 @@ def add_parsers(sub, param_sub) -> None:
     plist.add_argument('--timeout', type=float, default=5.0)
     for p in (nlist, tlist, echo, hz, plist):
         p.add_argument('--spin-time', type=float, default=DEFAULT_SPIN_S,
-                       help='Seconds to discover the graph (no daemon here)')
+                       help='Longest wait for the graph to settle')
+    for p in (nlist, tlist, plist):
+        add_no_daemon(p)
+
+
+def add_no_daemon(parser) -> None:
+    parser.add_argument('--no-daemon', action='store_true',
+                        help='Do not spawn nor use an already running daemon')
 
 
 def dispatch(args) -> Optional[int]:
@@ -321,6 +393,9 @@ def dispatch(args) -> Optional[int]:
                 'hz': cmd_topic_hz}[args.topic_verb](args)
     if args.verb == 'param' and args.param_verb == 'list':
         return cmd_param_list(args)
+    if args.verb == 'daemon':
+        import ros2_daemon
+        return ros2_daemon.cmd_daemon(args)
     return None
 
 

@@ -1,0 +1,150 @@
+"""The `ros2` front-end's graph daemon (tools/ros2_daemon.py): unknown nodes answered from an
+already-discovered graph, running nodes still found (no false "Node not found").
+
+The graph tests go the way users go (`ros2 param get` on PATH, a simulator from `ros2 run`);
+the times are printed, not asserted (tools/bench_introspection.py measures them).
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+import roskit
+
+sys.path.insert(0, str(roskit.ROOT / 'tools'))
+import ros2_introspect as ri  # noqa: E402
+
+
+# ------------------------------------------------------------------- GraphWatch (pure)
+
+def test_a_node_in_the_graph_is_found_at_once():
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a', '/simulator'], 0.01)
+    assert watch.verdict('/simulator', 0.01) is True
+
+
+def test_absent_only_after_the_graph_stayed_the_same_for_node_search_s():
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a'], 0.1)
+    assert watch.verdict('/b', 0.1 + ri.NODE_SEARCH_S - 0.01) is None
+    watch.update(['/a', '/c'], 1.5)                  # a node still arriving: wait again
+    assert watch.verdict('/b', 0.1 + ri.NODE_SEARCH_S + 0.01) is None
+    assert watch.verdict('/b', 1.5 + ri.NODE_SEARCH_S) is False
+    watch.update(['/a', '/b', '/c'], 9.0)            # it came after all
+    assert watch.verdict('/b', 9.0) is True
+
+
+def test_an_empty_graph_is_settled_only_after_empty_after_s():
+    watch = ri.GraphWatch(0.0, empty_after_s=5.0)
+    watch.update([], 4.0)
+    assert watch.verdict('/b', 4.9) is None
+    assert watch.verdict('/b', 5.0) is False
+    assert ri.GraphWatch(0.0).verdict('/b', 1e6) is None   # no daemon: the caller's timeout
+
+
+def test_a_quiet_graph_that_was_watched_long_answers_at_once():
+    """The daemon's case: the graph was seen long ago and stayed the same."""
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/simulator'], 0.2)
+    assert watch.verdict('/nonexistent_node', 600.0) is False
+    assert watch.verdict(ri.absolute_name('simulator'), 600.0) is True
+
+
+# ------------------------------------------------------------------- through `ros2`
+
+def _ros2(*args, timeout=120):
+    t0 = time.monotonic()
+    res = subprocess.run([roskit.ros2_command(), *args], capture_output=True, text=True,
+                         timeout=timeout)
+    return res, time.monotonic() - t0
+
+
+def _ours() -> bool:
+    return roskit.ros2_command() == str(roskit.ROOT / 'tools' / 'bin' / 'ros2')
+
+
+@pytest.fixture
+def daemon_stopped():
+    """No daemon of this domain before the test, none after it."""
+    _ros2('daemon', 'stop')
+    yield
+    _ros2('daemon', 'stop')
+    assert _ros2('daemon', 'status')[0].stdout.strip() == 'The daemon is not running'
+
+
+def _simulator(node_process, ros_node):
+    from kcs_interfaces.msg import ShipState
+    from kcs_sim.messages import TOPIC_STATE
+    from kcs_sim.node_utils import QOS_STREAM
+
+    states = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_STREAM)
+    sim = node_process('kcs_sim', 'simulator',
+                       params={'mode': 'realtime', 'speed_up': 20, 'controller': 'pd'})
+    assert roskit.wait_until(lambda: len(states) > 2, 60, executor=ros_node.executor_), \
+        sim.output()
+    return sim
+
+
+@pytest.mark.ros
+def test_unknown_node_not_found_and_running_node_found_through_the_daemon(
+        daemon_stopped, node_process, ros_node):
+    _simulator(node_process, ros_node)
+    first, first_s = _ros2('param', 'get', '/nonexistent_node', 'x')
+    assert first.returncode == 1 and first.stderr.strip() == 'Node not found', first.stderr
+    assert _ros2('daemon', 'status')[0].stdout.strip() == 'The daemon is running'
+    later = []
+    for _ in range(3):
+        res, seconds = _ros2('param', 'get', '/nonexistent_node', 'x')
+        assert res.returncode == 1 and res.stderr.strip() == 'Node not found', res.stderr
+        later.append(seconds)
+    # A running node is found on the first try: no false "Node not found".
+    res, known_s = _ros2('param', 'get', '/simulator', 'speed_up')
+    assert res.returncode == 0 and res.stdout.strip() == 'Double value is: 20.0', \
+        res.stdout + res.stderr
+    res, _ = _ros2('param', 'get', '/simulator', 'no_such_parameter')
+    assert res.returncode == 1 and res.stderr.strip() == 'Parameter not set', res.stderr
+    print(f'\nunknown node: first call (daemon starts) {first_s:.2f} s, later '
+          + ', '.join(f'{s:.2f}' for s in later) + f' s; known node {known_s:.2f} s')
+
+
+@pytest.mark.ros
+def test_a_node_started_after_the_daemon_is_found_and_its_exit_seen(
+        daemon_stopped, node_process, ros_node):
+    res, _ = _ros2('daemon', 'start')
+    assert res.returncode == 0 and res.stdout.strip() == 'The daemon has been started', \
+        res.stdout + res.stderr
+    assert _ros2('daemon', 'start')[0].stdout.strip() == 'The daemon is already running'
+    sim = _simulator(node_process, ros_node)
+    assert roskit.wait_until(lambda: 'simulator' in ros_node.get_node_names(), 60,
+                             executor=ros_node.executor_)
+    res, _ = _ros2('param', 'get', '/simulator', 'speed_up')
+    assert res.returncode == 0 and res.stdout.strip() == 'Double value is: 20.0', \
+        res.stdout + res.stderr
+    res, _ = _ros2('node', 'list')
+    assert '/simulator' in res.stdout.split() and '/_' not in res.stdout, res.stdout
+    sim.stop()
+    # The daemon's graph follows the node's exit (no stale answer), within a deadline.
+    deadline = time.monotonic() + 60
+    while True:
+        res, _ = _ros2('param', 'get', '/simulator', 'speed_up')
+        if res.returncode == 1 or time.monotonic() > deadline:
+            break
+    assert res.returncode == 1 and res.stderr.strip() == 'Node not found', res.stdout
+
+
+@pytest.mark.ros
+def test_daemon_stop_and_no_daemon(daemon_stopped, node_process, ros_node):
+    if not _ours():
+        pytest.skip('the real ros2cli is on PATH: its daemon is its own')
+    _simulator(node_process, ros_node)
+    res, _ = _ros2('param', 'get', '--no-daemon', '/nonexistent_node', 'x')
+    assert res.returncode == 1 and res.stderr.strip() == 'Node not found', res.stderr
+    assert _ros2('daemon', 'status')[0].stdout.strip() == 'The daemon is not running'
+    assert _ros2('daemon', 'stop')[0].stdout.strip() == 'The daemon is not running'
+    assert _ros2('daemon', 'start')[0].returncode == 0
+    res, _ = _ros2('daemon', 'stop')
+    assert res.stdout.strip() == 'The daemon has been stopped'
+    assert _ros2('daemon', 'status')[0].stdout.strip() == 'The daemon is not running'
