@@ -102,6 +102,41 @@ def test_track_restarts_on_reset_and_bad_states_are_ignored():
     assert view.base_frame == 'ship2/base_link'
 
 
+def test_a_reset_while_the_simulator_holds_step_0_starts_a_new_track():
+    """The path node's set_start: state 0 at the origin, then ~/reset publishes a new state 0
+    at the scenario's start. The track must not run from the origin to the start."""
+    from kcs_bringup import foxglove_core as fc
+
+    view = fc.ShipView()
+    assert view.on_state(_state(x_L=0.0, y_L=0.0, psi=0.0, step=0, t=0.0))
+    assert not view.on_state(_state(x_L=0.0, y_L=0.0, psi=0.0, step=0, t=0.0))  # re-offer
+    assert len(view.track_enu) == 1
+    assert view.on_state(_state(x_L=14.0, y_L=0.0, psi=1.57, step=0, t=0.0))   # the reset
+    assert not view.on_state(_state(x_L=14.0, y_L=0.0, psi=1.57, step=0, t=0.0))
+    for k in range(1, 4):
+        assert view.on_state(_state(x_L=14.0, y_L=0.1 * k, psi=1.57, step=k, t=5.6 * k))
+    from kcs_sim import constants as c
+    north_L = [north / c.L_M for _, north in view.track_enu]
+    assert north_L == pytest.approx([14.0] * 4)                   # no point at the origin
+    # What the client draws: the track entity of the scene holds the new track only.
+    track = next(e for e in decode(fc.scene_update(view)).entities if e.id == 'track')
+    assert [p.y / c.L_M for p in track.lines[0].points] == pytest.approx([14.0] * 4)
+    assert decode(fc.ship_pose(view.state)).pose.position.y == pytest.approx(14.0 * c.L_M)
+
+
+def test_a_mid_run_reset_restarts_the_track_at_the_new_start():
+    from kcs_bringup import foxglove_core as fc
+    from kcs_sim import constants as c
+
+    view = fc.ShipView()
+    for k in range(30):
+        assert view.on_state(_state(x_L=0.5 * k, y_L=0.0, step=k, t=5.6 * k))
+    assert view.on_state(_state(x_L=14.0, y_L=2.0, step=0, t=0.0))   # reset mid-run
+    assert view.on_state(_state(x_L=14.0, y_L=2.1, step=1, t=5.6))
+    assert np.array(view.track_enu) / c.L_M == pytest.approx(
+        np.array([[2.0, 14.0], [2.1, 14.0]]))
+
+
 def _layout_topics(layout: dict) -> set:
     topics = set()
     for panel_id, cfg in layout['configById'].items():

@@ -105,6 +105,11 @@ def ned_to_enu_xy(x_north_m, y_east_m) -> np.ndarray:
     return np.column_stack([np.ravel(y_east_m), np.ravel(x_north_m)]).astype(float)
 
 
+def _same_pose(a, b) -> bool:
+    """True if two ShipStates hold the same position and heading (a re-offer)."""
+    return (a.x_north_m, a.y_east_m, a.heading_rad) == (b.x_north_m, b.y_east_m, b.heading_rad)
+
+
 @dataclass
 class ShipView:
     """What the bridge knows of one ship (one namespace): the latest of each input."""
@@ -128,13 +133,20 @@ class ShipView:
         return f'{self.namespace.rstrip("/")}/kcs/viz/{leaf}'
 
     def on_state(self, msg) -> bool:
-        """Keep a ShipState; False (and nothing kept) if it is not finite or is a re-offer."""
+        """Keep a ShipState; False (and nothing kept) if it is not finite or is a re-offer.
+
+        A reset of the simulator (its ~/reset service, e.g. the path node's set_start) starts a
+        new track: a step below the last one, or the same step at another pose (a reset while
+        the simulator held step 0 publishes a new state 0). A re-offer repeats the last state.
+        """
         values = (msg.x_north_m, msg.y_east_m, msg.heading_rad)
         if not all(math.isfinite(v) for v in values):
             return False
-        if int(msg.step) < self.last_step:     # the simulator was reset: a new track
-            self.track_enu.clear()
-        elif int(msg.step) == self.last_step and self.state is not None:
+        step = int(msg.step)
+        same_step = step == self.last_step and self.state is not None
+        if step < self.last_step or (same_step and not _same_pose(self.state, msg)):
+            self.track_enu.clear()             # the simulator was reset: a new track
+        elif same_step:
             self.state = msg
             return False
         self.last_step = int(msg.step)
