@@ -10,6 +10,7 @@ import math
 import re
 import socket
 
+import numpy as np
 import pytest
 
 import roskit
@@ -155,3 +156,96 @@ def test_port_in_use_is_refused_at_start_with_the_port_named(node_process):
         proc = node_process('kcs_bringup', 'foxglove_bridge', params={'port': port})
         assert proc.wait_exit(60) == 2
     assert f'127.0.0.1:{port}' in proc.output() and "parameter 'port'" in proc.output()
+
+
+def _moving_ship_bag(path):
+    """A short recording as the recorder writes it: /clock, /kcs/state, /kcs/odom at irregular
+    simulation times (test_replay.GAPS_S) of a ship turning while it sails, and the path."""
+    from kcs_sim import messages as m
+    from test_replay import GAPS_S, write_bag
+
+    times_s = list(np.cumsum([0.0] + GAPS_S) + 100.0)   # the bag starts at 100 s sim time
+    items = [('/kcs/path', m.waypoint_path_msg('line', (0.0, 0.0), [[10.0, 0.0], [20.0, 5.0]]),
+              int(round(times_s[0] * 1e9)))]
+    states = []
+    for k, t in enumerate(times_s):
+        s = np.array([1.0, 0.01, 0.002, 0.3 * k, 0.05 * k * k, -3.0 + 0.55 * k, 0.1])
+        ns = int(round(t * 1e9))
+        state = m.ship_state_msg(s, step=k, time_s=t, rudder_command_rad=0.1, controller='pd')
+        states.append(state)
+        items += [('/clock', m.clock_msg(t), ns), ('/kcs/state', state, ns),
+                  ('/kcs/odom', m.odometry_msg(s, t), ns)]
+    return write_bag(path, items), times_s, states
+
+
+def _bag_messages(bag):
+    """(topic, message) of a bag in bag-time order, as rosbags reads them back."""
+    from test_recorder import _read_all
+
+    return [(topic, msg) for topic, _, _, msg in sorted(_read_all(bag), key=lambda r: r[2])]
+
+
+def test_replay_through_the_bridge_shows_the_recording_as_if_live(node_process, ros_node,
+                                                                   tmp_path):
+    """`ros2 run kcs_recording replay` with the bridge running: the client gets the bag's
+    poses (equal to its /kcs/odom), in order, stamped and logged at the bag's sim times."""
+    from nav_msgs.msg import Odometry
+
+    from foxglove_client import FoxgloveClient
+    from kcs_sim import messages as m
+    from kcs_sim.node_utils import QOS_STREAM
+    from test_replay import START
+
+    bag, times_s, states = _moving_ship_bag(tmp_path / 'bag')
+    bridge = node_process('kcs_bringup', 'foxglove_bridge',
+                          params={'port': 0, 'use_sim_time': True})
+    client = FoxgloveClient(_bridge_url(bridge))
+    assert client.wait_for_channel('/kcs/viz/pose', 30), client.channels()
+    client.subscribe('/kcs/viz/pose')
+    client.subscribe('/kcs/viz/scene')
+    # The replay also waits for a subscriber of /kcs/odom: the test's own.
+    odom = roskit.Collector(ros_node, Odometry, m.TOPIC_ODOM, QOS_STREAM)
+    rep = node_process('kcs_recording', 'replay', params={'bag': str(bag), 'rate': 10.0,
+                                                          **START})
+    last_ns = int(round(times_s[-1] * 1e9))
+    spin = ros_node.executor_
+    # Wait on what the client received (the replay plays in under a second and exits).
+    assert roskit.wait_until(
+        lambda: any(t == last_ns for t, _ in client.messages('/kcs/viz/pose')), 90,
+        executor=spin), (client.errors, rep.output()[-1500:], bridge.output()[-1500:])
+    assert rep.wait_exit(30) == 0, rep.output()
+    assert 'starting without' not in rep.output(), rep.output()
+    assert bridge.alive()
+
+    poses = client.messages('/kcs/viz/pose')
+    bag_odom = [msg.pose.pose for topic, msg in _bag_messages(bag) if topic == m.TOPIC_ODOM]
+    # Every state of the bag, once, in order, logged and stamped at the bag's sim time.
+    assert [t for t, _ in poses] == [int(round(t * 1e9)) for t in times_s]
+    for (log_ns, p), ref, state in zip(poses, bag_odom, states):
+        assert p.timestamp.seconds * 10**9 + p.timestamp.nanos == log_ns
+        assert log_ns == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
+        assert p.frame_id == 'map'
+        assert p.pose.position.x == pytest.approx(ref.position.x, abs=1e-6)
+        assert p.pose.position.y == pytest.approx(ref.position.y, abs=1e-6)
+        assert abs(p.pose.orientation.z * ref.orientation.z
+                   + p.pose.orientation.w * ref.orientation.w) == pytest.approx(1.0, abs=1e-9)
+    # The replayed /kcs/odom is the bag's, and the test heard it: the same poses.
+    assert roskit.wait_until(lambda: len(odom) == len(times_s), 30, executor=spin)
+    assert [o.pose.pose.position.x for o in odom.messages] == \
+        pytest.approx([r.position.x for r in bag_odom], abs=1e-9)
+    # Foxglove's timeline follows the bag's /clock (the server's time messages).
+    clock_ns = {int(round(t * 1e9)) for t in times_s}
+    assert roskit.wait_until(lambda: last_ns in client.time_ns, 30, executor=spin), \
+        client.time_ns[-5:]
+    assert set(client.time_ns) <= clock_ns and client.time_ns == sorted(client.time_ns)
+    # The scene's track is the replayed one (the path arrived latched).
+    scene = client.messages('/kcs/viz/scene')[-1][1]
+    ids = {e.id for e in scene.entities}
+    assert {'ship', 'track', 'path'} <= ids, ids
+    track = next(e for e in scene.entities if e.id == 'track').lines[0].points
+    assert np.array([(q.x, q.y) for q in track]) == pytest.approx(
+        np.array([(r.position.x, r.position.y) for r in bag_odom]), abs=1e-6)
+    print(f'\nreplay through the bridge: {len(poses)} poses = the bag\'s {len(times_s)} '
+          f'states, t {times_s[0]:.1f}..{times_s[-1]:.1f} s sim time; '
+          f'{len(client.time_ns)} time messages')
+    client.close()
