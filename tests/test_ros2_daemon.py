@@ -53,6 +53,51 @@ def test_a_quiet_graph_that_was_watched_long_answers_at_once():
     assert watch.verdict(ri.absolute_name('simulator'), 600.0) is True
 
 
+def test_every_participant_of_the_host_seen_answers_absent_at_once():
+    slots = frozenset({0, 1, 2})
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a', '/_ros2_daemon_1'], 0.0, slots, integrated=2)   # one not seen yet
+    assert watch.verdict('/b', 1.0) is None
+    watch.update(['/a', '/_ros2_daemon_1', '/sim'], 1.0, slots, integrated=3)
+    assert watch.verdict('/b', 1.0 + ri.CENSUS_QUIET_S - 0.01) is None  # names just changed
+    assert watch.verdict('/b', 1.0 + ri.CENSUS_QUIET_S) is False
+    assert watch.verdict('/sim', 1.0) is True
+
+
+def test_a_participant_that_just_appeared_is_waited_for():
+    """The daemon's case: its graph was quiet for long, then a node starts on this host and
+    the daemon has not discovered it yet: wait, do not answer "Node not found"."""
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a', '/_d'], 0.0, frozenset({0, 1}), integrated=2)
+    assert watch.verdict('/sim', 100.0) is False
+    watch.update(['/a', '/_d'], 100.0, frozenset({0, 1, 2}), integrated=2)   # slot 2 bound
+    assert watch.verdict('/sim', 100.0 + ri.NODE_SEARCH_S + 1.0) is None
+    # A participant that never shows (no nodes) stops holding answers back after a while.
+    assert watch.verdict('/sim', 100.0 + ri.NEW_PARTICIPANT_S) is False
+
+
+def test_after_a_participant_left_the_census_is_not_trusted():
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a', '/b', '/_d'], 0.0, frozenset({0, 1, 2}), integrated=3)
+    # /b was killed: its slot is free at once, its endpoints linger (still counted).
+    watch.update(['/a', '/b', '/_d'], 50.0, frozenset({0, 2}), integrated=3)
+    assert not watch.census_complete(50.0 + ri.STALE_S - 1.0)
+    assert watch.census_complete(50.0 + ri.STALE_S)
+
+
+def test_discovery_slots_from_proc_net_udp():
+    # domain 3: base port 7400 + 750 + 10 = 8160; slot s at 8160 + 2 s (user ports are odd)
+    def row(port, ip='00000000'):
+        return f'   0: {ip}:{port:04X} 00000000:0000 07 00000000:00000000 00:00000000 0 0 1'
+
+    header = '  sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt uid'
+    udp = '\n'.join([header, row(8160), row(8161), row(8164), row(7410), row(8160 + 240)])
+    udp6 = '\n'.join([header, row(8162, '00000000000000000000000000000000')])
+    assert ri.discovery_slots([udp, udp6], 3) == frozenset({0, 1, 2})
+    assert ri.discovery_slots([udp], 0) == frozenset({0})        # 7410: domain 0, slot 0
+    assert ri.discovery_slots([header], 3) == frozenset()
+
+
 # ------------------------------------------------------------------- through `ros2`
 
 def _ros2(*args, timeout=120):

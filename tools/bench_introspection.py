@@ -5,7 +5,8 @@
 Starts a simulator (`ros2 run kcs_sim simulator`, real time, 20x), then times `ros2 param get`
 as a user runs it (a fresh `ros2` process each call, wall time): for an unknown node
 (`/nonexistent_node`) and a known one (`/simulator speed_up`), first without the daemon
-(`--no-daemon`), then with it: the first call starts the daemon, the later ones ask it.
+(`--no-daemon`), then with it: the first call starts the daemon, the later ones ask it. The
+time of `ros2 daemon status` (no DDS at all) shows what a `ros2` process costs to start.
 Prints the figures and every wrong answer (an unknown node must say "Node not found", the
 simulator must answer); nothing is asserted on time. Stops the daemon and the simulator.
 """
@@ -60,6 +61,8 @@ def wait_ready(deadline_s: float = 120.0) -> None:
 
 def run(calls: int) -> None:
     stop = ('daemon', 'stop')
+    floor = [timed_call(('daemon', 'status'))[0] for _ in range(calls)]
+    print(line('`ros2 daemon status` (start-up)', floor, 0), flush=True)
     for label, args, unknown in (('unknown node, no daemon', UNKNOWN, True),
                                  ('known node, no daemon', KNOWN, False)):
         argv = args[:2] + ('--no-daemon',) + args[2:]

@@ -205,13 +205,20 @@ class _Daemon:
 
     def tick(self, timeout_s: float = 0.0) -> None:
         self.rclpy.spin_once(self.node, timeout_sec=timeout_s)
-        self.watch.update(ri.full_node_names(self.node), time.monotonic())
+        ri.observe(self.watch, self.node, time.monotonic())
 
     def find_node(self, name: str, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
         while True:
             self.tick()
-            verdict = self.watch.verdict(ri.absolute_name(name), time.monotonic())
+            now = time.monotonic()
+            verdict = self.watch.verdict(ri.absolute_name(name), now)
+            if verdict is False:
+                w = self.watch
+                print(f'ros2 daemon: {name} not found among {len(w.names)} nodes (unchanged '
+                      f'for {w.quiet_for_s(now):.1f} s, up {now - self.started_s:.1f} s; '
+                      f'{w.integrated} of {len(w.slots or ())} participants of the host '
+                      f'seen)', flush=True)
             if verdict is not None:
                 return verdict
             if time.monotonic() >= deadline:
@@ -224,7 +231,7 @@ class _Daemon:
         while self.watch.quiet_for_s(time.monotonic()) < STABLE_S \
                 and time.monotonic() < deadline:
             self.tick(0.02)
-        return {'nodes': list(self.watch.names),
+        return {'nodes': ri.full_node_names(self.node),
                 'topics': [[n, list(t)] for n, t in
                            sorted(self.node.get_topic_names_and_types())]}
 
@@ -303,7 +310,7 @@ def serve(sock_path: str, idle_s: float) -> int:
     try:
         while daemon.running:
             daemon.tick()
-            if select.select([server], [], [], 0.1)[0]:
+            if select.select([server], [], [], 0.25)[0]:
                 try:
                     _serve_one(daemon, server.accept()[0])
                 except OSError as exc:      # a client that went away mid-request

@@ -21,7 +21,7 @@ import importlib
 import math
 import sys
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, FrozenSet, List, Optional, Tuple
 
 import yaml
 
@@ -60,38 +60,145 @@ def full_node_names(node) -> List[str]:
     return sorted(set(names))
 
 
+#: Names quiet this long, with every participant of the host accounted for: a node not among
+#: them is not there (the names of a participant's last endpoints may still be in flight).
+CENSUS_QUIET_S = 0.3
+#: A participant of the host not seen in the graph this long after its slot appeared is taken
+#: for one without nodes (a bare rclpy context, a non-ROS DDS program), not one still arriving.
+NEW_PARTICIPANT_S = 10.0
+#: After a participant left the host, its endpoints may stay in the graph this long (a killed
+#: process: until its DDS lease runs out), so the count of integrated participants is not
+#: trusted for a while.
+STALE_S = 20.0
+#: Fast DDS's ports (RTPS well-known ports): 7400 + 250 d + 10 + 2 s for the discovery
+#: (metatraffic unicast) port of participant slot s of domain d.
+_PB, _DG, _D1, _PG, _SLOTS = 7400, 250, 10, 2, 120
+
+
+def discovery_slots(proc_net_udp_texts, domain_id: int) -> FrozenSet[int]:
+    """Participant slots of ``domain_id`` whose discovery port is bound on this host.
+
+    ``proc_net_udp_texts``: the texts of /proc/net/udp and /proc/net/udp6 (local address in
+    the 2nd column, ``HEXIP:HEXPORT``). Every DDS participant of the domain on this machine
+    (network namespace) binds one such port, whether or not it has been discovered yet.
+    """
+    base = _PB + _DG * int(domain_id) + _D1
+    slots = set()
+    for text in proc_net_udp_texts:
+        for line in text.splitlines()[1:]:
+            fields = line.split()
+            if len(fields) < 2 or ':' not in fields[1]:
+                continue
+            offset = int(fields[1].rsplit(':', 1)[1], 16) - base
+            if 0 <= offset < _PG * _SLOTS and offset % _PG == 0:
+                slots.add(offset // _PG)
+    return frozenset(slots)
+
+
+def host_participant_slots(domain_id: int) -> Optional[FrozenSet[int]]:
+    """discovery_slots of this host (None where /proc/net/udp cannot be read)."""
+    texts = []
+    for path in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            with open(path) as f:
+                texts.append(f.read())
+        except OSError:
+            pass
+    return discovery_slots(texts, domain_id) if texts else None
+
+
+def integrated_participants(node) -> int:
+    """Participants of the graph whose every topic endpoint has a known node.
+
+    The first 12 bytes of an endpoint's gid are its participant's GUID prefix; an endpoint
+    whose participant's node names have not arrived yet is owned by "_NODE_NAME_UNKNOWN_".
+    """
+    known: Dict[bytes, bool] = {}
+    for topic, _ in node.get_topic_names_and_types():
+        for info in (node.get_publishers_info_by_topic(topic)
+                     + node.get_subscriptions_info_by_topic(topic)):
+            prefix = bytes(info.endpoint_gid[:12])
+            named = info.node_name != '_NODE_NAME_UNKNOWN_'
+            known[prefix] = known.get(prefix, True) and named
+    return sum(known.values())
+
+
 class GraphWatch:
     """When the visible graph last changed, and whether a named node is there or absent by now.
 
-    Pure (no rclpy): ``update`` gets the sorted node names seen at ``now_s`` (monotonic
-    seconds). A node not in the graph is "absent" once other nodes are visible (the graph was
-    seen and the node is not in it) and the names stayed the same for NODE_SEARCH_S (no node
-    still arriving); an empty graph counts as settled after ``empty_after_s`` unchanged.
-    A process that keeps a GraphWatch (the daemon, tools/ros2_daemon.py) answers at once
-    once its graph has been quiet; a fresh process waits out NODE_SEARCH_S first.
+    Pure (no rclpy): ``update`` gets the node names seen at ``now_s`` (monotonic seconds)
+    and, where known, the participant slots bound on this host (host_participant_slots) and
+    the number of participants integrated in the graph (integrated_participants). A node not
+    in the graph is "absent"
+    - at once (names quiet for CENSUS_QUIET_S) when every participant of the host is in the
+      graph with its node names: nothing can still be arriving (not within STALE_S after a
+      participant left);
+    - otherwise, unless a participant appeared in the last NEW_PARTICIPANT_S (then wait for
+      it; those bound at the first update count as just appeared), once other nodes (not
+      hidden `_` ones) are visible and the names stayed the same for NODE_SEARCH_S; an empty
+      graph after ``empty_after_s`` unchanged.
     """
 
     def __init__(self, now_s: float, empty_after_s: float = math.inf) -> None:
         self.names: Tuple[str, ...] = ()
         self.changed_at_s = now_s
         self.empty_after_s = empty_after_s
+        self.slots: Optional[FrozenSet[int]] = None
+        self.slot_added_at_s = self.slot_removed_at_s = -math.inf
+        self.integrated = 0
 
-    def update(self, names, now_s: float) -> None:
-        names = tuple(names)
+    def update(self, names, now_s: float, slots: Optional[FrozenSet[int]] = None,
+               integrated: int = 0) -> None:
+        names = tuple(sorted(names))
         if names != self.names:          # still discovering: the quiet window starts again
             self.names, self.changed_at_s = names, now_s
+        if slots is not None and self.slots is None:
+            self.slot_added_at_s = now_s  # what was bound at the start may still be arriving
+        elif slots is not None and self.slots is not None:
+            if slots - self.slots:
+                self.slot_added_at_s = now_s
+            if self.slots - slots:
+                self.slot_removed_at_s = now_s
+        self.slots, self.integrated = slots, integrated
 
     def quiet_for_s(self, now_s: float) -> float:
         return now_s - self.changed_at_s
+
+    def census_complete(self, now_s: float) -> bool:
+        """Every participant bound on this host is in the graph with its node names (and
+        none left lately, whose endpoints could be counted in place of a newcomer's)."""
+        return (self.slots is not None and self.integrated >= len(self.slots)
+                and now_s - self.slot_removed_at_s >= STALE_S)
 
     def verdict(self, wanted: str, now_s: float) -> Optional[bool]:
         """True: ``wanted`` ('/ns/name') is there; False: it is absent; None: wait and see."""
         if wanted in self.names:
             return True
         quiet_s = self.quiet_for_s(now_s)
-        if (self.names and quiet_s >= NODE_SEARCH_S) or quiet_s >= self.empty_after_s:
+        if self.census_complete(now_s):
+            return False if quiet_s >= CENSUS_QUIET_S else None
+        if now_s - self.slot_added_at_s < NEW_PARTICIPANT_S:
+            return None
+        visible = any(not n.rsplit('/', 1)[-1].startswith('_') for n in self.names)
+        if (visible and quiet_s >= NODE_SEARCH_S) or quiet_s >= self.empty_after_s:
             return False
         return None
+
+
+def all_node_names(node) -> List[str]:
+    """'/ns/name' of every node of the graph, hidden ones included."""
+    return sorted({('/' if ns == '/' else ns + '/') + name
+                   for name, ns in node.get_node_names_and_namespaces()})
+
+
+def observe(watch: GraphWatch, node, now_s: float) -> None:
+    """Update ``watch`` from ``node``'s view of the graph and this host's participants."""
+    import os
+
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    slots = host_participant_slots(domain)
+    watch.update(all_node_names(node), now_s, slots,
+                 integrated_participants(node) if slots is not None else 0)
 
 
 def absolute_name(node_name: str) -> str:
@@ -101,9 +208,9 @@ def absolute_name(node_name: str) -> str:
 def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
     """True as soon as ``node_name`` ('/name' or 'name') is in the graph, else False.
 
-    Without a daemon a new participant needs a moment to discover the graph (on this
-    loopback-only set-up at once, or after 1.5-2 s on a loaded machine): "not there" follows
-    the rule of GraphWatch, an empty graph is waited on up to ``timeout_s``.
+    A new participant needs a moment to discover the graph (at once on this loopback-only
+    set-up, or after 1.5-2 s on a loaded machine): "not there" follows GraphWatch's rule,
+    an empty graph is waited on up to ``timeout_s``.
     """
     import rclpy
 
@@ -112,7 +219,7 @@ def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
     watch = GraphWatch(start, empty_after_s=timeout_s)
     while True:
         now = time.monotonic()
-        watch.update(full_node_names(node), now)
+        observe(watch, node, now)
         verdict = watch.verdict(wanted, now)
         if verdict is not None:
             return verdict
