@@ -6,6 +6,10 @@ there; it concludes so only after the visible graph stayed the same for NODE_SEA
 one stays in the graph: the first `ros2 param|node|topic list` call starts it in the
 background, later calls ask it and get an answer from an already-discovered graph (an
 unknown node at once, a known node's parameters through service clients it keeps).
+"Not there" follows ros2_introspect.GraphWatch: at once when every DDS participant bound on
+this host (its discovery port in /proc/net/udp) is in the daemon's graph with its node names;
+a participant that appeared moments ago and is not in the graph yet (a node just started) is
+waited for, so that a running node is not answered "Node not found".
 
 What: one process per user, ROS_DOMAIN_ID and DDS set-up (ROS_AUTOMATIC_DISCOVERY_RANGE,
 ROS_STATIC_PEERS, RMW_IMPLEMENTATION, FASTRTPS_DEFAULT_PROFILES_FILE): a hidden node

@@ -13,9 +13,9 @@ It behaves like the real command for the verbs this project's README uses:
 
 `param`, `node list` and `topic list` ask a daemon that stays in the graph (started in the
 background on first use, one per user and ROS_DOMAIN_ID, exits after 15 min idle), so an
-unknown node is answered "Node not found" from an already-discovered graph at once; a fresh
-process would have to watch the graph for 2 s first (ros2_introspect.GraphWatch), which is
-what `--no-daemon` (or KCS_ROS2_NO_DAEMON=1) does.
+unknown node is answered "Node not found" from an already-discovered graph at once, once
+every DDS participant of the host is accounted for (ros2_introspect.GraphWatch); a fresh
+process (`--no-daemon`, or KCS_ROS2_NO_DAEMON=1) must discover the graph first.
 
 Error words and exit codes follow ros2cli (Jazzy): "Package 'x' not found" and
 "No executable found" with exit code 1; `run` passes the executable's exit code through
