@@ -60,7 +60,7 @@ def test_every_participant_of_the_host_seen_answers_absent_at_once():
     assert watch.verdict('/b', 1.0) is None
     watch.update(['/a', '/_ros2_daemon_1', '/sim'], 1.0, slots, integrated=3)
     assert watch.verdict('/b', 1.0 + ri.CENSUS_QUIET_S - 0.01) is None  # names just changed
-    assert watch.verdict('/b', 1.0 + ri.CENSUS_QUIET_S) is False
+    assert watch.verdict('/b', 1.0 + ri.CENSUS_QUIET_S + 1e-6) is False
     assert watch.verdict('/sim', 1.0) is True
 
 
@@ -76,13 +76,27 @@ def test_a_participant_that_just_appeared_is_waited_for():
     assert watch.verdict('/sim', 100.0 + ri.NEW_PARTICIPANT_S) is False
 
 
-def test_after_a_participant_left_the_census_is_not_trusted():
+def test_after_a_killed_participant_left_the_census_is_not_trusted():
     watch = ri.GraphWatch(0.0)
     watch.update(['/a', '/b', '/_d'], 0.0, frozenset({0, 1, 2}), integrated=3)
-    # /b was killed: its slot is free at once, its endpoints linger (still counted).
+    # /b was killed: its slot is free at once, its endpoints linger (still counted) ...
     watch.update(['/a', '/b', '/_d'], 50.0, frozenset({0, 2}), integrated=3)
-    assert not watch.census_complete(50.0 + ri.STALE_S - 1.0)
-    assert watch.census_complete(50.0 + ri.STALE_S)
+    # ... and /sim starts in slot 1, not discovered yet: 3 counted for 3 bound, yet no answer.
+    watch.update(['/a', '/b', '/_d'], 51.0, frozenset({0, 1, 2}), integrated=3)
+    assert not watch.census_complete()
+    assert watch.verdict('/sim', 51.0 + ri.NODE_SEARCH_S) is None
+    watch.update(['/a', '/b', '/_d'], 50.0 + ri.STALE_S, frozenset({0, 1, 2}), integrated=3)
+    assert watch.census_complete()      # the lease of /b has run out by now
+
+
+def test_a_graceful_exit_is_followed_at_once():
+    watch = ri.GraphWatch(0.0)
+    watch.update(['/a', '/b', '/_d'], 0.0, frozenset({0, 1, 2}), integrated=3)
+    watch.update(['/a', '/b', '/_d'], 50.0, frozenset({0, 2}), integrated=3)
+    assert not watch.census_complete()
+    watch.update(['/a', '/_d'], 50.1, frozenset({0, 2}), integrated=2)      # /b's goodbye
+    assert watch.census_complete()
+    assert watch.verdict('/b', 50.1 + ri.CENSUS_QUIET_S + 1e-6) is False
 
 
 def test_discovery_slots_from_proc_net_udp():

@@ -67,8 +67,8 @@ CENSUS_QUIET_S = 0.3
 #: for one without nodes (a bare rclpy context, a non-ROS DDS program), not one still arriving.
 NEW_PARTICIPANT_S = 10.0
 #: After a participant left the host, its endpoints may stay in the graph this long (a killed
-#: process: until its DDS lease runs out), so the count of integrated participants is not
-#: trusted for a while.
+#: process: until its DDS lease runs out): the longest the count of integrated participants
+#: is not trusted after a departure it did not follow.
 STALE_S = 20.0
 #: Fast DDS's ports (RTPS well-known ports): 7400 + 250 d + 10 + 2 s for the discovery
 #: (metatraffic unicast) port of participant slot s of domain d.
@@ -131,12 +131,13 @@ class GraphWatch:
     the number of participants integrated in the graph (integrated_participants). A node not
     in the graph is "absent"
     - at once (names quiet for CENSUS_QUIET_S) when every participant of the host is in the
-      graph with its node names: nothing can still be arriving (not within STALE_S after a
-      participant left);
-    - otherwise, unless a participant appeared in the last NEW_PARTICIPANT_S (then wait for
-      it; those bound at the first update count as just appeared), once other nodes (not
-      hidden `_` ones) are visible and the names stayed the same for NODE_SEARCH_S; an empty
-      graph after ``empty_after_s`` unchanged.
+      graph with its node names: nothing can still be arriving. Not while a participant that
+      left may still be counted (its slot freed but the count not down yet: a killed process's
+      endpoints stay until its lease ends; at most STALE_S);
+    - otherwise, while a participant that appeared in the last NEW_PARTICIPANT_S has not
+      changed the graph yet, wait for it (those bound at the first update count as just
+      appeared); then once other nodes (not hidden `_` ones) are visible and the names stayed
+      the same for NODE_SEARCH_S; an empty graph after ``empty_after_s`` unchanged.
     """
 
     def __init__(self, now_s: float, empty_after_s: float = math.inf) -> None:
@@ -146,6 +147,7 @@ class GraphWatch:
         self.slots: Optional[FrozenSet[int]] = None
         self.slot_added_at_s = self.slot_removed_at_s = -math.inf
         self.integrated = 0
+        self.departures = 0     # participants that left whose count has not gone down yet
 
     def update(self, names, now_s: float, slots: Optional[FrozenSet[int]] = None,
                integrated: int = 0) -> None:
@@ -159,25 +161,31 @@ class GraphWatch:
                 self.slot_added_at_s = now_s
             if self.slots - slots:
                 self.slot_removed_at_s = now_s
+                self.departures += len(self.slots - slots)
+        if integrated < self.integrated:
+            self.departures = max(0, self.departures - (self.integrated - integrated))
+        if now_s - self.slot_removed_at_s >= STALE_S:
+            self.departures = 0
         self.slots, self.integrated = slots, integrated
 
     def quiet_for_s(self, now_s: float) -> float:
         return now_s - self.changed_at_s
 
-    def census_complete(self, now_s: float) -> bool:
+    def census_complete(self) -> bool:
         """Every participant bound on this host is in the graph with its node names (and
-        none left lately, whose endpoints could be counted in place of a newcomer's)."""
+        none that left may be counted in place of a newcomer)."""
         return (self.slots is not None and self.integrated >= len(self.slots)
-                and now_s - self.slot_removed_at_s >= STALE_S)
+                and self.departures == 0)
 
     def verdict(self, wanted: str, now_s: float) -> Optional[bool]:
         """True: ``wanted`` ('/ns/name') is there; False: it is absent; None: wait and see."""
         if wanted in self.names:
             return True
         quiet_s = self.quiet_for_s(now_s)
-        if self.census_complete(now_s):
+        if self.census_complete():
             return False if quiet_s >= CENSUS_QUIET_S else None
-        if now_s - self.slot_added_at_s < NEW_PARTICIPANT_S:
+        newcomer_unseen = self.changed_at_s <= self.slot_added_at_s
+        if newcomer_unseen and now_s - self.slot_added_at_s < NEW_PARTICIPANT_S:
             return None
         visible = any(not n.rsplit('/', 1)[-1].startswith('_') for n in self.names)
         if (visible and quiet_s >= NODE_SEARCH_S) or quiet_s >= self.empty_after_s:
