@@ -11,7 +11,9 @@ one sorted name a line (`-t` adds ` [pkg/msg/Type]`); `topic echo` each message 
 followed by `---`; `topic hz` every second `average rate: R` and
 `\\tmin: As max: Bs std dev: Cs window: N` (wall time); `param list NODE` each name indented
 by two spaces. Nodes whose name starts with `_` (this front-end's own) are hidden, as ros2cli
-hides them. No daemon: the graph is discovered for about a second (`--spin-time`).
+hides them. `node list`, `topic list` and `param` ask the front-end's daemon
+(tools/ros2_daemon.py, started on first use; `--no-daemon` discovers the graph here instead,
+until it stays the same for 0.6 s, at most `--spin-time`).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import importlib
 import math
 import sys
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, FrozenSet, List, Optional, Tuple
 
 import yaml
 
@@ -58,29 +60,178 @@ def full_node_names(node) -> List[str]:
     return sorted(set(names))
 
 
+#: Names quiet this long, with every participant of the host accounted for: a node not among
+#: them is not there (the names of a participant's last endpoints may still be in flight).
+CENSUS_QUIET_S = 0.3
+#: A participant of the host not seen in the graph this long after its slot appeared is taken
+#: for one without nodes (a bare rclpy context, a non-ROS DDS program), not one still arriving.
+NEW_PARTICIPANT_S = 10.0
+#: After a participant left the host, its endpoints may stay in the graph this long (a killed
+#: process: until its DDS lease runs out): the longest the count of integrated participants
+#: is not trusted after a departure it did not follow.
+STALE_S = 20.0
+#: Fast DDS's ports (RTPS well-known ports): 7400 + 250 d + 10 + 2 s for the discovery
+#: (metatraffic unicast) port of participant slot s of domain d.
+_PB, _DG, _D1, _PG, _SLOTS = 7400, 250, 10, 2, 120
+
+
+def discovery_slots(proc_net_udp_texts, domain_id: int) -> FrozenSet[int]:
+    """Participant slots of ``domain_id`` whose discovery port is bound on this host.
+
+    ``proc_net_udp_texts``: the texts of /proc/net/udp and /proc/net/udp6 (local address in
+    the 2nd column, ``HEXIP:HEXPORT``). Every DDS participant of the domain on this machine
+    (network namespace) binds one such port, whether or not it has been discovered yet.
+    """
+    base = _PB + _DG * int(domain_id) + _D1
+    slots = set()
+    for text in proc_net_udp_texts:
+        for line in text.splitlines()[1:]:
+            fields = line.split()
+            if len(fields) < 2 or ':' not in fields[1]:
+                continue
+            offset = int(fields[1].rsplit(':', 1)[1], 16) - base
+            if 0 <= offset < _PG * _SLOTS and offset % _PG == 0:
+                slots.add(offset // _PG)
+    return frozenset(slots)
+
+
+def host_participant_slots(domain_id: int) -> Optional[FrozenSet[int]]:
+    """discovery_slots of this host (None where /proc/net/udp cannot be read)."""
+    texts = []
+    for path in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            with open(path) as f:
+                texts.append(f.read())
+        except OSError:
+            pass
+    return discovery_slots(texts, domain_id) if texts else None
+
+
+def integrated_participants(node) -> int:
+    """Participants of the graph whose every topic endpoint has a known node.
+
+    The first 12 bytes of an endpoint's gid are its participant's GUID prefix; an endpoint
+    whose participant's node names have not arrived yet is owned by "_NODE_NAME_UNKNOWN_".
+    """
+    known: Dict[bytes, bool] = {}
+    for topic, _ in node.get_topic_names_and_types():
+        for info in (node.get_publishers_info_by_topic(topic)
+                     + node.get_subscriptions_info_by_topic(topic)):
+            prefix = bytes(info.endpoint_gid[:12])
+            named = info.node_name != '_NODE_NAME_UNKNOWN_'
+            known[prefix] = known.get(prefix, True) and named
+    return sum(known.values())
+
+
+class GraphWatch:
+    """When the visible graph last changed, and whether a named node is there or absent by now.
+
+    Pure (no rclpy): ``update`` gets the node names seen at ``now_s`` (monotonic seconds)
+    and, where known, the participant slots bound on this host (host_participant_slots) and
+    the number of participants integrated in the graph (integrated_participants). A node not
+    in the graph is "absent"
+    - at once (names quiet for CENSUS_QUIET_S) when every participant of the host is in the
+      graph with its node names: nothing can still be arriving. Not while a participant that
+      left may still be counted (its slot freed but the count not down yet: a killed process's
+      endpoints stay until its lease ends; at most STALE_S);
+    - otherwise, while a participant that appeared in the last NEW_PARTICIPANT_S has not
+      changed the graph yet, wait for it (those bound at the first update count as just
+      appeared); then once other nodes (not hidden `_` ones) are visible and the names stayed
+      the same for NODE_SEARCH_S; an empty graph after ``empty_after_s`` unchanged.
+    """
+
+    def __init__(self, now_s: float, empty_after_s: float = math.inf) -> None:
+        self.names: Tuple[str, ...] = ()
+        self.changed_at_s = now_s
+        self.empty_after_s = empty_after_s
+        self.slots: Optional[FrozenSet[int]] = None
+        self.slot_added_at_s = self.slot_removed_at_s = -math.inf
+        self.integrated = 0
+        self.departures = 0     # participants that left whose count has not gone down yet
+
+    def update(self, names, now_s: float, slots: Optional[FrozenSet[int]] = None,
+               integrated: int = 0) -> None:
+        names = tuple(sorted(names))
+        if names != self.names:          # still discovering: the quiet window starts again
+            self.names, self.changed_at_s = names, now_s
+        if slots is not None and self.slots is None:
+            self.slot_added_at_s = now_s  # what was bound at the start may still be arriving
+        elif slots is not None and self.slots is not None:
+            if slots - self.slots:
+                self.slot_added_at_s = now_s
+            if self.slots - slots:
+                self.slot_removed_at_s = now_s
+                self.departures += len(self.slots - slots)
+        if integrated < self.integrated:
+            self.departures = max(0, self.departures - (self.integrated - integrated))
+        if now_s - self.slot_removed_at_s >= STALE_S:
+            self.departures = 0
+        self.slots, self.integrated = slots, integrated
+
+    def quiet_for_s(self, now_s: float) -> float:
+        return now_s - self.changed_at_s
+
+    def census_complete(self) -> bool:
+        """Every participant bound on this host is in the graph with its node names (and
+        none that left may be counted in place of a newcomer)."""
+        return (self.slots is not None and self.integrated >= len(self.slots)
+                and self.departures == 0)
+
+    def verdict(self, wanted: str, now_s: float) -> Optional[bool]:
+        """True: ``wanted`` ('/ns/name') is there; False: it is absent; None: wait and see."""
+        if wanted in self.names:
+            return True
+        quiet_s = self.quiet_for_s(now_s)
+        if self.census_complete():
+            return False if quiet_s >= CENSUS_QUIET_S else None
+        newcomer_unseen = self.changed_at_s <= self.slot_added_at_s
+        if newcomer_unseen and now_s - self.slot_added_at_s < NEW_PARTICIPANT_S:
+            return None
+        visible = any(not n.rsplit('/', 1)[-1].startswith('_') for n in self.names)
+        if (visible and quiet_s >= NODE_SEARCH_S) or quiet_s >= self.empty_after_s:
+            return False
+        return None
+
+
+def all_node_names(node) -> List[str]:
+    """'/ns/name' of every node of the graph, hidden ones included."""
+    return sorted({('/' if ns == '/' else ns + '/') + name
+                   for name, ns in node.get_node_names_and_namespaces()})
+
+
+def observe(watch: GraphWatch, node, now_s: float) -> None:
+    """Update ``watch`` from ``node``'s view of the graph and this host's participants."""
+    import os
+
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    slots = host_participant_slots(domain)
+    watch.update(all_node_names(node), now_s, slots,
+                 integrated_participants(node) if slots is not None else 0)
+
+
+def absolute_name(node_name: str) -> str:
+    return node_name if node_name.startswith('/') else '/' + node_name
+
+
 def wait_for_node(node, node_name: str, timeout_s: float) -> bool:
     """True as soon as ``node_name`` ('/name' or 'name') is in the graph, else False.
 
-    No daemon holds the graph here, so a new participant needs a moment to discover it (on
-    this loopback-only set-up at once, or after 1.5-2 s on a loaded machine). "Not there" is
-    concluded NODE_SEARCH_S after other nodes became visible (the graph was seen and the node
-    is not in it) and stayed the same (no node still arriving); while nothing is visible it
-    waits up to ``timeout_s``.
+    A new participant needs a moment to discover the graph (at once on this loopback-only
+    set-up, or after 1.5-2 s on a loaded machine): "not there" follows GraphWatch's rule,
+    an empty graph is waited on up to ``timeout_s``.
     """
     import rclpy
 
-    wanted = node_name if node_name.startswith('/') else '/' + node_name
+    wanted = absolute_name(node_name)
     start = time.monotonic()
-    last, changed_at = (), None
+    watch = GraphWatch(start, empty_after_s=timeout_s)
     while True:
-        names = tuple(full_node_names(node))
-        if wanted in names:
-            return True
         now = time.monotonic()
-        if names != last:          # still discovering: the window starts again
-            last, changed_at = names, now
-        settled = bool(names) and now - changed_at >= NODE_SEARCH_S
-        if now - start >= timeout_s or settled:
+        observe(watch, node, now)
+        verdict = watch.verdict(wanted, now)
+        if verdict is not None:
+            return verdict
+        if now - start >= timeout_s:
             return False
         rclpy.spin_once(node, timeout_sec=0.05)
 
@@ -99,25 +250,33 @@ def _discover(session: _Session, seconds: float) -> None:
             return
 
 
-def cmd_node_list(args) -> int:
+def graph_names(args) -> Tuple[List[str], List[Tuple[str, List[str]]]]:
+    """(node names, [(topic, types)]) of the graph: from the daemon, else discovered here."""
+    import ros2_daemon
+
+    if not args.no_daemon:
+        answer = ros2_daemon.ask({'op': 'graph', 'spin_time': args.spin_time},
+                                 args.spin_time + 30.0)
+        if answer is not None and 'nodes' in answer:
+            return answer['nodes'], [(n, t) for n, t in answer['topics']]
     session = _Session()
     try:
         _discover(session, args.spin_time)
-        for name in full_node_names(session.node):
-            print(name)
+        return (full_node_names(session.node),
+                sorted(session.node.get_topic_names_and_types()))
     finally:
         session.close()
+
+
+def cmd_node_list(args) -> int:
+    for name in graph_names(args)[0]:
+        print(name)
     return 0
 
 
 def cmd_topic_list(args) -> int:
-    session = _Session()
-    try:
-        _discover(session, args.spin_time)
-        for name, types in sorted(session.node.get_topic_names_and_types()):
-            print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    finally:
-        session.close()
+    for name, types in graph_names(args)[1]:
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
 
 
@@ -253,37 +412,58 @@ def cmd_topic_hz(args) -> int:
         session.close()
 
 
-def list_parameters(session: _Session, node_name: str, timeout_s: float) -> List[str]:
+def call_parameter_service(node_name: str, srv_name: str, request, timeout_s: float,
+                           no_daemon: bool = False):
+    """Call NODE's rcl_interfaces service ``srv_name`` ('GetParameters', ...); its response.
+
+    Through the daemon (tools/ros2_daemon.py) where one runs or can be started, else from a
+    participant of this process. RuntimeError('Node not found') if the node is not there.
+    """
+    import ros2_daemon
+
+    node_name = absolute_name(node_name)
+    suffix = ''.join('_' + ch.lower() if ch.isupper() else ch for ch in srv_name)[1:]
+    srv_type = f'rcl_interfaces/srv/{srv_name}'
+    if not no_daemon:
+        response = ros2_daemon.call_service(node_name, f'{node_name}/{suffix}', srv_type,
+                                            request, timeout_s)
+        if response is False:
+            raise RuntimeError('Node not found')
+        if response is not None:
+            return response
+    session = _Session()
+    try:
+        if not wait_for_node(session.node, node_name, timeout_s):
+            raise RuntimeError('Node not found')
+        client = session.node.create_client(message_class(srv_type), f'{node_name}/{suffix}')
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError('Node not found')
+        future = client.call_async(request)
+        session.rclpy.spin_until_future_complete(session.node, future, timeout_sec=timeout_s)
+        if not future.done() or future.result() is None:
+            raise RuntimeError(f"Exception while calling service of node '{node_name}'")
+        return future.result()
+    finally:
+        session.close()
+
+
+def list_parameters(node_name: str, args) -> List[str]:
     from rcl_interfaces.srv import ListParameters
 
-    client = session.node.create_client(ListParameters, f'{node_name}/list_parameters')
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        raise RuntimeError(f"Wait for service timed out waiting for parameter services for "
-                           f"node {node_name}")
-    future = client.call_async(ListParameters.Request())
-    session.rclpy.spin_until_future_complete(session.node, future, timeout_sec=timeout_s)
-    if future.result() is None:
-        raise RuntimeError(f"Exception while calling service of node '{node_name}'")
-    return sorted(future.result().result.names)
+    res = call_parameter_service(node_name, 'ListParameters', ListParameters.Request(),
+                                 args.timeout, args.no_daemon)
+    return sorted(res.result.names)
 
 
 def cmd_param_list(args) -> int:
-    session = _Session()
-    try:
-        if args.node_name:
-            name = args.node_name if args.node_name.startswith('/') else '/' + args.node_name
-            if not wait_for_node(session.node, name, args.timeout):
-                raise RuntimeError('Node not found')
-            for p in list_parameters(session, name, args.timeout):
-                print(f'  {p}')
-            return 0
-        _discover(session, args.spin_time)
-        for name in full_node_names(session.node):
-            print(f'{name}:')
-            for p in list_parameters(session, name, args.timeout):
-                print(f'  {p}')
-    finally:
-        session.close()
+    if args.node_name:
+        for p in list_parameters(args.node_name, args):
+            print(f'  {p}')
+        return 0
+    for name in graph_names(args)[0]:
+        print(f'{name}:')
+        for p in list_parameters(name, args):
+            print(f'  {p}')
     return 0
 
 
@@ -309,7 +489,14 @@ def add_parsers(sub, param_sub) -> None:
     plist.add_argument('--timeout', type=float, default=5.0)
     for p in (nlist, tlist, echo, hz, plist):
         p.add_argument('--spin-time', type=float, default=DEFAULT_SPIN_S,
-                       help='Seconds to discover the graph (no daemon here)')
+                       help='Longest wait for the graph to settle')
+    for p in (nlist, tlist, plist):
+        add_no_daemon(p)
+
+
+def add_no_daemon(parser) -> None:
+    parser.add_argument('--no-daemon', action='store_true',
+                        help='Do not spawn nor use an already running daemon')
 
 
 def dispatch(args) -> Optional[int]:
@@ -321,6 +508,9 @@ def dispatch(args) -> Optional[int]:
                 'hz': cmd_topic_hz}[args.topic_verb](args)
     if args.verb == 'param' and args.param_verb == 'list':
         return cmd_param_list(args)
+    if args.verb == 'daemon':
+        import ros2_daemon
+        return ros2_daemon.cmd_daemon(args)
     return None
 
 
