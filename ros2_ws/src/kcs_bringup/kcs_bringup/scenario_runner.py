@@ -12,6 +12,13 @@ The same commands work on a full ROS 2 install (the real `ros2 run`) and with th
 
     ros2 run kcs_bringup run_scenario --scenario ellipse_calm --controller pd \\
         --out runs/ellipse_calm_pd
+
+`--namespace /ship1` runs the whole graph in that namespace (every node started with
+`-r __ns:=/ship1`, and `-r /clock:=/ship1/clock` so that each ship keeps its own simulation
+clock); the runner's own monitor, services and topics are the namespace's. Several runs with
+different namespaces (and one in the root) can share a domain at the same time; each bag
+holds its ship's topics under their root names, so that `compare` and `replay` read it like
+any other (docs/architecture.md, "Several ships"). Without it, the root namespace, as before.
 """
 from __future__ import annotations
 
@@ -47,10 +54,37 @@ def scenario_labels(scenario) -> Dict[str, str]:
     return {'path': name, 'wind': 'calm' if scenario.is_calm else 'wind'}
 
 
+def namespace_of(text: Optional[str]) -> str:
+    """The namespace of ``--namespace`` ('/ship1'; '' for the root, from '', '/' or None);
+    ValueError naming the problem for an invalid one."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    ns = (text or '').strip()
+    if ns in ('', '/'):
+        return ''
+    ns = '/' + ns.strip('/') if not ns.startswith('/') else ns.rstrip('/')
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as exc:
+        raise ValueError(f'--namespace {quote(text, 80)} is not a ROS namespace: '
+                         f"{str(exc).splitlines()[0].rstrip(':')}") from None
+    return ns
+
+
+def namespace_ros_args(namespace: str) -> List[str]:
+    """`--ros-args` of a node of a run in ``namespace`` (none in the root): the namespace, and
+    the ship's own clock (/clock remapped into it, for the simulator and every sim-time node)."""
+    if not namespace:
+        return []
+    return ['-r', f'__ns:={namespace}', '-r', f'{m.TOPIC_CLOCK}:={namespace}{m.TOPIC_CLOCK}']
+
+
 def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
                 speed_up: float = 1.0, extra_controllers: bool = False,
-                agent_model: Optional[str] = None) -> List[tuple]:
-    """(package, executable, params) of every node of one run."""
+                agent_model: Optional[str] = None, namespace: str = '') -> List[tuple]:
+    """(package, executable, params) of every node of one run (in ``namespace``: the
+    simulator's finished topic is the namespace's)."""
     sim = {
         'initial_x_north_m': scenario.start_x_L * c.L_M,
         'initial_y_east_m': scenario.start_y_L * c.L_M,
@@ -79,7 +113,7 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     # Nobody may miss the start: the simulator holds step 0 until every node that listens to the
     # ship state (the recorder, the controllers) is matched.
     if not extra_controllers:
-        sim['finished_topic'] = STATUS_TOPICS[controller]
+        sim['finished_topic'] = namespace + STATUS_TOPICS[controller]
     else:
         sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
@@ -100,14 +134,16 @@ class Monitor:
     second and stop it late.
     """
 
-    def __init__(self, controller: str):
+    def __init__(self, controller: str, namespace: str = ''):
         import rclpy
         from kcs_interfaces.msg import GuidanceStatus
         from kcs_sim.node_utils import QOS_HISTORY
 
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('scenario_monitor', context=self.context)
+        self.namespace = namespace   # '' (root) or '/ship1': the graph's names are under it
+        self.node = rclpy.create_node('scenario_monitor', context=self.context,
+                                      **({'namespace': namespace} if namespace else {}))
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.controller = controller
@@ -117,7 +153,8 @@ class Monitor:
         self.statuses = {}
         for name, topic in STATUS_TOPICS.items():
             self.node.create_subscription(
-                GuidanceStatus, topic, lambda msg, n=name: self._on_status(n, msg), QOS_HISTORY)
+                GuidanceStatus, namespace + topic, lambda msg, n=name: self._on_status(n, msg),
+                QOS_HISTORY)
 
     def _on_status(self, name: str, msg) -> None:
         self.statuses[name] = msg
@@ -143,7 +180,8 @@ class Monitor:
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        client = self.node.create_client(SetParameters, '/simulator/set_parameters')
+        client = self.node.create_client(SetParameters,
+                                         self.namespace + '/simulator/set_parameters')
         if not client.wait_for_service(timeout_sec=5.0):
             return False
         value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=name)
@@ -164,7 +202,7 @@ class Monitor:
 
         from std_srvs.srv import Trigger
 
-        client = self.node.create_client(Trigger, '/recorder/status')
+        client = self.node.create_client(Trigger, self.namespace + '/recorder/status')
         end = time.monotonic() + timeout_s
         if not client.wait_for_service(timeout_sec=timeout_s):
             return False
@@ -283,13 +321,15 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
              speed_up: float = 1.0, time_limit_s: Optional[float] = None,
              swap_at_s: Optional[float] = None, swap_to: Optional[str] = None,
              agent_model: Optional[str] = None, log=print,
-             stall_timeout_s: float = 15.0) -> dict:
+             stall_timeout_s: float = 15.0, namespace: str = '') -> dict:
     """One attempt of :func:`run_scenario` (no retry); the caller writes ``run.yaml``.
 
     Steps: check the scenario against the controllers, start the graph, watch it until the
     path is finished, the time limit, or a stall, have the recording confirmed, stop the nodes
     (the simulator first, the recorder last), and summarise (``steps``: the simulator's).
+    ``namespace`` ('/ship1', '' for the root): the graph's, see :func:`namespace_of`.
     """
+    namespace = namespace_of(namespace)
     scenario = load_scenario(scenario_name)
     if controller not in CONTROLLERS:
         raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
@@ -304,14 +344,15 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         # Generous: the path length at design speed, three times over, plus 10 minutes.
         time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
-                        extra_controllers=swap, agent_model=agent_model)
+                        extra_controllers=swap, agent_model=agent_model, namespace=namespace)
     log_dir = Path(os.environ.get('KCS_LOG_DIR', out.parent / 'logs')) / out.name
-    monitor = Monitor(controller)
+    monitor = Monitor(controller, namespace)
     procs: Dict[str, NodeProcess] = {}
     wall0 = time.monotonic()
     try:
         for package, exe, params in nodes:
-            procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir)
+            procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir,
+                                     ros_args=namespace_ros_args(namespace))
         reason, swap_record = _watch(monitor, procs, time_limit_s, stall_timeout_s,
                                      (swap_at_s, controller, swap_to) if swap else None, log)
         wall = time.monotonic() - wall0
@@ -320,6 +361,8 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         _stop_graph(procs)
         monitor.close()
     summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
+    if namespace:
+        summary['namespace'] = namespace
     if swap_record is not None:
         summary['swap'] = swap_record
         summary['controller'] = f'{controller}->{swap_to}'
@@ -412,6 +455,9 @@ def main(argv=None) -> int:
                         help='swap the controller at this simulated time [s]')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
+    parser.add_argument('--namespace', default='',
+                        help='run the whole graph in this ROS namespace (e.g. /ship1; default: '
+                             'the root), beside other runs in the same domain')
     parser.add_argument('--attempts', type=int, default=3,
                         help='start a graph that never started again, up to this many times '
                              'in all (1: no retry)')
@@ -421,7 +467,8 @@ def main(argv=None) -> int:
         summary = run_scenario(args.scenario, args.controller, Path(args.out), mode=args.mode,
                                speed_up=args.speed_up, time_limit_s=args.time_limit_s,
                                swap_at_s=args.swap_at_s, swap_to=args.swap_to,
-                               agent_model=args.agent_model, attempts=max(1, args.attempts))
+                               agent_model=args.agent_model, attempts=max(1, args.attempts),
+                               namespace=args.namespace)
     except (ScenarioError, FileExistsError, ValueError, RuntimeError) as exc:
         print(f'run_scenario: {exc}', file=sys.stderr)
         return 2

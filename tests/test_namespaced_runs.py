@@ -1,0 +1,276 @@
+"""`run_scenario --namespace`: whole recorded scenario graphs side by side in one ROS domain.
+
+Lockstep (the module's fixture): three `ros2 run kcs_bringup run_scenario` processes at the
+same time in this session's domain: quadrant_1 under PD-ILOS in the root namespace, the same
+scenario and controller in /ship1, and quadrant_2 under the DDPG agent in /ship2. Each must
+complete; each bag must equal its in-process run (`run_closed_loop`) to 1e-9 L, state for
+state, with one state per simulator step (nothing lost) and one /clock per state (each ship has
+its own clock: a clock of another ship in a bag would add messages and send it back); the
+/ship1 bag must read, compare and label like the root run's (same topics, same metrics).
+
+Replay: /ship1's bag replays into /ship3 and into the root at the same time, each beside a
+recorder of its own namespace; each new bag holds the same messages (CDR bytes) at the same
+bag times as the original.
+
+Real time: two namespaced ships on the ellipse at once (PD-ILOS in /ship1, DDPG in /ship2)
+at 50x real time; both complete, nothing reaches the root namespace, and each RMS cross-track
+error equals the lockstep (in-process) run's within RMS_REL_TOLERANCE (see there).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import roskit
+
+pytestmark = pytest.mark.ros
+
+#: (namespace, scenario, controller) of the lockstep runs started at once.
+LOCKSTEP_RUNS = {'root': ('', 'quadrant_1', 'pd'),
+                 'ship1': ('/ship1', 'quadrant_1', 'pd'),
+                 'ship2': ('/ship2', 'quadrant_2', 'ddpg')}
+RUN_TIMEOUT_S = 240.0
+
+
+def _start_run(name: str, ns: str, scenario: str, controller: str, out: Path, log_dir: Path,
+               extra=()) -> roskit.NodeProcess:
+    args = ['--scenario', scenario, '--controller', controller, '--out', str(out),
+            '--attempts', '1', *extra]
+    if ns:
+        args += ['--namespace', ns]
+    return roskit.NodeProcess('kcs_bringup', 'run_scenario', args=args, log_dir=log_dir,
+                              name=f'run_scenario_{name}', env={'KCS_LOG_DIR': str(log_dir)})
+
+
+def _run_all(runs: dict, folder: Path, extra=(), executor=None) -> dict:
+    """Start every run at once, wait for each to end (spinning ``executor`` meanwhile);
+    {name: (bag, run.yaml)}."""
+    logs = folder / 'logs'
+    procs = {name: _start_run(name, ns, sc, ctrl, folder / name, logs, extra)
+             for name, (ns, sc, ctrl) in runs.items()}
+    try:
+        roskit.wait_until(lambda: not any(p.alive() for p in procs.values()), RUN_TIMEOUT_S,
+                          executor=executor)
+        out = {}
+        for name, proc in procs.items():
+            code = proc.wait_exit(1.0)
+            assert code == 0, f'{name}: exit {code}\n{proc.output()[-3000:]}'
+            summary = yaml.safe_load((folder / name / 'run.yaml').read_text())
+            out[name] = (folder / name, summary)
+        return out
+    finally:
+        for proc in procs.values():
+            proc.stop()
+
+
+@pytest.fixture(scope='module')
+def lockstep_runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('ns_runs')
+    return _run_all(LOCKSTEP_RUNS, folder / 'runs')
+
+
+def _clock_s(bag: Path) -> list:
+    """The /clock times of ``bag`` in recorded order [s]."""
+    from rosbags.highlevel import AnyReader
+
+    out = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/clock']
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            out.append(msg.clock.sec + msg.clock.nanosec * 1e-9)
+    return out
+
+
+def _in_process(scenario: str, controller: str):
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+
+    ref = run_closed_loop(scenario, PDILOSController() if controller == 'pd'
+                          else DDPGController.from_file())
+    assert ref.termination == 'finished'
+    return ref
+
+
+def test_namespaced_runs_at_once_equal_their_in_process_runs(lockstep_runs):
+    from kcs_bringup.compare import analyse_run
+    from kcs_recording import bag_io
+    from kcs_sim import messages as m
+
+    analysed = {}
+    for name, (ns, scenario, controller) in LOCKSTEP_RUNS.items():
+        bag, summary = lockstep_runs[name]
+        assert summary['completed'] and summary['end_reason'] == 'finished', summary
+        assert summary.get('namespace', '') == ns
+        info, run = bag_io.open_bag(bag), bag_io.read_run(bag)
+        assert not any(t.startswith('/ship') for t in info.topic_types), info.topic_types
+        n = summary['steps'] + 1                       # states 0..steps, none lost
+        assert run.state.step.tolist() == list(range(n)), (name, len(run.state), n)
+        # Its own clock only: after the start (step 0, offered until every node listens),
+        # one Clock per step at the step's time, in order (another ship's would add some).
+        clock_s = [t for t in _clock_s(bag) if t > 0.0]
+        np.testing.assert_allclose(clock_s, run.state.time_s[1:], atol=1e-9)
+        # The in-process run ends at the step the controller says finished (the graph's
+        # simulator may take one more step before it hears it).
+        ref = _in_process(scenario, controller)
+        status = run.status[m.STATUS_TOPIC_OF[controller]]
+        k_end = int(status.step[np.argmax(status.finished)])
+        assert status.finished.any() and len(ref.x_L) == k_end + 1 and k_end + 1 <= n, \
+            (name, len(ref.x_L), k_end, n)
+        np.testing.assert_allclose(run.state.x_L[:k_end + 1], ref.x_L, atol=1e-9)
+        np.testing.assert_allclose(run.state.y_L[:k_end + 1], ref.y_L, atol=1e-9)
+        assert set(run.state.controller) <= {controller, 'none'}, set(run.state.controller)
+        analysed[name] = result = analyse_run(bag)
+        assert result.completed and result.controller == controller
+        assert result.metrics['rms_cte_L'] == pytest.approx(ref.metrics['rms_cte_L'],
+                                                            rel=1e-9, abs=1e-12)
+        print(f"{name} ({ns or '/'}, {scenario}, {controller}): {n} states, "
+              f"max |bag - in-process| = "
+              f"{max(np.abs(run.state.x_L[:k_end + 1] - ref.x_L).max(), np.abs(run.state.y_L[:k_end + 1] - ref.y_L).max()):.3g} L, "
+              f"RMS {result.metrics['rms_cte_L']:.6f} L, wall {summary['wall_time_s']:.1f} s")
+    # /ship1 reads and compares like the root run of the same scenario.
+    root, ship1 = analysed['root'], analysed['ship1']
+    assert (ship1.path, ship1.wind, ship1.controller) == (root.path, root.wind, root.controller)
+    assert ship1.metrics == root.metrics
+    assert set(bag_io.open_bag(lockstep_runs['ship1'][0]).topic_types) == \
+        set(bag_io.open_bag(lockstep_runs['root'][0]).topic_types)
+
+
+def test_compare_reads_namespaced_runs_beside_a_root_run(lockstep_runs, tmp_path):
+    from kcs_bringup.compare import main as compare_main
+
+    runs_dir = lockstep_runs['root'][0].parent
+    out = tmp_path / 'report'
+    assert compare_main(['--runs', str(runs_dir), '--out', str(out)]) == 0
+    cases = {Path(c['bag']).name: c for c in json.loads((out / 'summary.json').read_text())[
+        'cases']}
+    assert set(cases) == set(LOCKSTEP_RUNS), cases
+    for name, (_, scenario, controller) in LOCKSTEP_RUNS.items():
+        case = cases[name]
+        assert (case['path'], case['controller'], case['completed']) == (scenario, controller,
+                                                                         True), case
+        assert case['labels_from'] == 'run.yaml'
+    same = ('rms_cte_L', 'max_cte_L', 'mean_abs_rudder_deg', 'time_s', 'n_samples')
+    assert {k: cases['ship1'][k] for k in same} == {k: cases['root'][k] for k in same}
+
+
+# --- replay of a namespaced recording -----------------------------------------------------
+def _recorder_status(node, service: str, timeout_s: float = 20.0):
+    from std_srvs.srv import Trigger
+
+    client = node.create_client(Trigger, service)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return None
+        future = client.call_async(Trigger.Request())
+        if not roskit.wait_until(future.done, timeout_s, executor=node.executor_):
+            return None
+        return json.loads(future.result().message)
+    finally:
+        node.destroy_client(client)
+
+
+def _recorded_counts(node, service: str) -> dict:
+    status = _recorder_status(node, service)
+    return {} if status is None else {t: v.get('count', 0)
+                                      for t, v in status['topics'].items() if v.get('count')}
+
+
+def _raw_messages(bag: Path) -> list:
+    """Sorted (bag time ns, topic, type, CDR bytes) of every message of ``bag``."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        return sorted((stamp, conn.topic, conn.msgtype, bytes(raw))
+                      for conn, stamp, raw in reader.messages())
+
+
+def test_a_namespaced_recording_replays_into_other_namespaces_identically(
+        lockstep_runs, node_process, ros_node, tmp_path):
+    """/ship1's bag replayed into /ship3 and into the root at once, each re-recorded by a
+    recorder of its namespace: both new bags equal the original (bytes and bag times). The
+    wait is on what each recorder wrote (the replay is over in about a second)."""
+    from kcs_recording import bag_io
+
+    bag = lockstep_runs['ship1'][0]
+    want = bag_io.open_bag(bag).topic_counts
+    start = {'bag': str(bag), 'rate': 50.0, 'wait_for_subscribers': 1, 'start_delay_s': 60.0}
+    targets = {'/ship3': tmp_path / 'ship3', '': tmp_path / 'root'}
+    recs, reps = {}, {}
+    for ns, out in targets.items():
+        from kcs_bringup.scenario_runner import namespace_ros_args
+        ros = namespace_ros_args(ns)
+        recs[ns] = node_process('kcs_recording', 'recorder', ros_args=ros,
+                                params={'output': str(out)}, name=f'recorder{ns or "_root"}'
+                                .replace('/', '_'))
+        reps[ns] = node_process('kcs_recording', 'replay', ros_args=ros, params=start,
+                                name=f'replay{ns or "_root"}'.replace('/', '_'))
+    for ns, out in targets.items():
+        service = ns + '/recorder/status'
+        done = roskit.wait_until(lambda: _recorded_counts(ros_node, service) == want, 120,
+                                 executor=ros_node.executor_)
+        assert done, (ns, _recorded_counts(ros_node, service), want,
+                      reps[ns].output()[-1500:], recs[ns].output()[-1500:])
+        assert reps[ns].wait_exit(60) == 0, reps[ns].output()[-1500:]
+        assert 'starting without' not in reps[ns].output(), reps[ns].output()[-1500:]
+    for ns in targets:
+        assert recs[ns].stop() == 0, recs[ns].output()[-1500:]
+    original = _raw_messages(bag)
+    for ns, out in targets.items():
+        again = _raw_messages(out)
+        assert len(again) == len(original), (ns, len(again), len(original))
+        assert again == original, ns
+    print(f'replayed {len(original)} messages of {bag.name} into /ship3 and / identically')
+
+
+# --- several ships in real time -----------------------------------------------------------
+#: Tolerance on each ship's RMS cross-track error against its lockstep run. A real-time step
+#: applies the controller's latest command at the wall tick; an answer that comes after the
+#: tick is applied one step late (test_interactive.py, where 2 % is justified for one ship:
+#: +0.3 % measured at 1000x, where many steps are late). Here two ships share two loaded
+#: cores at 50x real time (112 ms of wall time per step, against a round trip of a few ms);
+#: measured: see the docs' "Several ships" section and the printout. 2 % is kept: a run that
+#: holds its rudder for seconds, or takes commands of the other ship, fails it.
+RMS_REL_TOLERANCE = 0.02
+REALTIME_SPEED_UP = 50.0
+REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
+                 'ship2': ('/ship2', 'ellipse_calm', 'ddpg')}
+
+
+def test_two_namespaced_ships_in_real_time_follow_their_lockstep_runs(ros_node, tmp_path):
+    from kcs_interfaces.msg import ShipState
+    from rosgraph_msgs.msg import Clock
+
+    from kcs_bringup.compare import analyse_run
+    from kcs_recording import bag_io
+    from kcs_sim import messages as m
+    from kcs_sim.node_utils import QOS_STREAM
+
+    root_states = roskit.Collector(ros_node, ShipState, m.TOPIC_STATE, QOS_STREAM)
+    root_clock = roskit.Collector(ros_node, Clock, m.TOPIC_CLOCK, 10)
+    runs = _run_all(REALTIME_RUNS, tmp_path / 'runs',
+                    extra=('--mode', 'realtime', '--speed-up', str(REALTIME_SPEED_UP)),
+                    executor=ros_node.executor_)
+    assert len(root_states) == 0 and len(root_clock) == 0, (len(root_states), len(root_clock))
+    for name, (ns, scenario, controller) in REALTIME_RUNS.items():
+        bag, summary = runs[name]
+        assert summary['completed'] and summary['mode'] == 'realtime', summary
+        data = bag_io.read_run(bag)
+        assert set(data.state.controller) <= {controller, 'none'}, set(data.state.controller)
+        assert data.state.step.tolist() == list(range(summary['steps'] + 1))
+        run = analyse_run(bag)
+        ref = _in_process(scenario, controller)
+        rms, rms_ref = run.metrics['rms_cte_L'], ref.metrics['rms_cte_L']
+        misses = int(data.state.command_timeouts[-1])
+        print(f'{name} ({ns}, {scenario}, {controller}) at {REALTIME_SPEED_UP:g}x: '
+              f"{len(run.time_s)} steps, real-time factor {summary['real_time_factor']:.1f}, "
+              f'misses {misses}, RMS {rms:.6f} L; lockstep {rms_ref:.6f} L; '
+              f'difference {100 * (rms - rms_ref) / rms_ref:+.3f} %')
+        assert run.completed and math.isfinite(rms)
+        assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE)
