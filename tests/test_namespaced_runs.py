@@ -234,9 +234,10 @@ def test_a_namespaced_recording_replays_into_other_namespaces_identically(
 #: applies the controller's latest command at the wall tick; an answer that comes after the
 #: tick is applied one step late (test_interactive.py, where 2 % is justified for one ship:
 #: +0.3 % measured at 1000x, where many steps are late). Here two ships share two loaded
-#: cores at 50x real time (112 ms of wall time per step, against a round trip of a few ms);
-#: measured: see the docs' "Several ships" section and the printout. 2 % is kept: a run that
-#: holds its rudder for seconds, or takes commands of the other ship, fails it.
+#: cores at 50x real time (112 ms of wall time per step, against a round trip of a few ms).
+#: Measured in four runs (one with a core kept busy): PD-ILOS +0.02 to +0.37 % (its two-hop
+#: ILOS -> PD chain is late now and then), DDPG +0.000 %. 2 % is five times the worst of
+#: those; a run that holds its rudder for seconds, or takes the other ship's commands, fails.
 RMS_REL_TOLERANCE = 0.02
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
