@@ -13,8 +13,9 @@ recorder of its own namespace; each new bag holds the same messages (CDR bytes) 
 bag times as the original.
 
 Real time: two namespaced ships on the ellipse at once (PD-ILOS in /ship1, DDPG in /ship2)
-at 50x real time; both complete, nothing reaches the root namespace, and each RMS cross-track
-error equals the lockstep (in-process) run's within RMS_REL_TOLERANCE (see there).
+at 50x real time; both complete, nothing reaches the root namespace, each track equals the
+in-process run with the same late steps (read from the bag) to 1e-9 L, and each RMS
+cross-track error equals the plain lockstep run's within RMS_REL_TOLERANCE (see there).
 """
 from __future__ import annotations
 
@@ -230,26 +231,119 @@ def test_a_namespaced_recording_replays_into_other_namespaces_identically(
 
 
 # --- several ships in real time -----------------------------------------------------------
-#: Tolerance on each ship's RMS cross-track error against its lockstep run. A real-time step
-#: applies the controller's latest command at the wall tick; an answer that comes after the
-#: tick is applied one step late (test_interactive.py, where 2 % is justified for one ship:
-#: +0.3 % measured at 1000x, where many steps are late). Here two ships share two loaded
-#: cores at 50x real time (112 ms of wall time per step, against a round trip of a few ms).
-#: Measured in four runs (one with a core kept busy): PD-ILOS +0.02 to +0.37 % (its two-hop
-#: ILOS -> PD chain is late now and then), DDPG +0.000 %. 2 % is five times the worst of
-#: those; a run that holds its rudder for seconds, or takes the other ship's commands, fails.
-RMS_REL_TOLERANCE = 0.02
+#: The check that holds on any machine: a real-time step applies the controller's latest
+#: answer at the wall tick, so an answer that comes after the tick is applied one step (or
+#: more) late. The bag says which answer each step applied (the state's held command against
+#: the recorded commands, each naming the state it answers); the in-process run with the same
+#: answers late at the same steps must equal the real-time run to TRACK_ATOL_L.
+TRACK_ATOL_L = 1e-9
+#: Answers more than this many steps old are not looked for (a run holding its rudder longer
+#: fails: a step that applied none of its own controller's recent answers).
+LAG_MAX = 5
+#: Tolerance on each ship's RMS cross-track error against the plain lockstep run (no late
+#: step): the effect of the late steps. `python3 tools/late_step_sensitivity.py` runs the
+#: ellipse in process with one step late, at every other step: PD-ILOS's RMS changes by at
+#: most 0.47 % (95th percentile 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %,
+#: median 0.02 %): its policy acts near the rudder limit, so one late answer in a turn moves
+#: the whole rest of the track. Measured here at 50x (two ships sharing two cores, 112 ms of
+#: wall time per step): PD +0.02 to +0.37 %; DDPG +0.000 % in four runs, -2.07 % in one with
+#: a late step. 2 % for PD-ILOS (as test_interactive.py), 15 % for DDPG (above its worst one
+#: late step); what pins the runs down is the schedule check above (1e-9 L).
+RMS_REL_TOLERANCE = {'pd': 0.02, 'ddpg': 0.15}
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
                  'ship2': ('/ship2', 'ellipse_calm', 'ddpg')}
+
+
+def _commands_by_step(bag: Path) -> dict:
+    """{state step answered: saturated command [rad]} of the bag's /kcs/rudder_command."""
+    from rosbags.highlevel import AnyReader
+
+    from kcs_sim import constants as c
+
+    out = {}
+    with AnyReader([bag]) as reader:
+        conns = [x for x in reader.connections if x.topic == '/kcs/rudder_command']
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            out[int(msg.step)] = float(np.clip(msg.rudder_angle_rad, -c.RUDDER_LIMIT_RAD,
+                                               c.RUDDER_LIMIT_RAD))
+    return out
+
+
+def _applied_schedule(bag: Path, state) -> list:
+    """Per step k (state k -> k + 1): the state whose answer was applied (k on time, k - 1 one
+    step late, ...), or None for the simulator's initial command; AssertionError if a step
+    applied none of the last LAG_MAX + 1 answers."""
+    commands = _commands_by_step(bag)
+    schedule = []
+    for k in range(len(state) - 1):
+        applied = state.rudder_command_rad[k + 1]
+        j = next((k - lag for lag in range(LAG_MAX + 1)
+                  if abs(commands.get(k - lag, np.inf) - applied) <= 1e-12), None)
+        assert j is not None or k < 2 and abs(applied) <= 1e-12, (k, applied)
+        schedule.append(j)
+    return schedule
+
+
+class _Scheduled:
+    """The in-process controller, its answers applied as ``schedule`` says (see above)."""
+
+    def __init__(self, inner, schedule: list):
+        self.inner, self.schedule, self.name = inner, schedule, inner.name
+        self.answers = []
+
+    def reset(self, waypoints_L, state_nd) -> None:
+        self.answers = []
+        self.inner.reset(waypoints_L, state_nd)
+
+    def act(self, state_nd, dt_nd: float) -> float:
+        self.answers.append(self.inner.act(state_nd, dt_nd))
+        k = len(self.answers) - 1
+        j = self.schedule[k] if k < len(self.schedule) else k
+        return 0.0 if j is None else self.answers[j]
+
+    @property
+    def finished(self) -> bool:
+        return self.inner.finished
+
+
+def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
+    from kcs_bringup.compare import analyse_run
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from kcs_recording import bag_io
+    from kcs_sim import messages as m
+
+    assert summary['completed'] and summary['mode'] == 'realtime', summary
+    data = bag_io.read_run(bag)
+    assert set(data.state.controller) <= {controller, 'none'}, set(data.state.controller)
+    assert data.state.step.tolist() == list(range(summary['steps'] + 1))
+    schedule = _applied_schedule(bag, data.state)
+    late = [k - j for k, j in enumerate(schedule) if j is not None and j < k]
+    make = PDILOSController if controller == 'pd' else DDPGController.from_file
+    ref = run_closed_loop(scenario, _Scheduled(make(), schedule))
+    status = data.status[m.STATUS_TOPIC_OF[controller]]
+    k_end = int(status.step[np.argmax(status.finished)])
+    assert ref.termination == 'finished' and len(ref.x_L) == k_end + 1, (len(ref.x_L), k_end)
+    np.testing.assert_allclose(data.state.x_L[:k_end + 1], ref.x_L, atol=TRACK_ATOL_L)
+    np.testing.assert_allclose(data.state.y_L[:k_end + 1], ref.y_L, atol=TRACK_ATOL_L)
+    run, lockstep = analyse_run(bag), _in_process(scenario, controller)
+    rms, rms_ref = run.metrics['rms_cte_L'], lockstep.metrics['rms_cte_L']
+    print(f'{name} ({ns}, {scenario}, {controller}) at {REALTIME_SPEED_UP:g}x: '
+          f"{len(run.time_s)} steps, real-time factor {summary['real_time_factor']:.1f}, "
+          f'late steps {len(late)} (max {max(late, default=0)}), equal to the in-process run '
+          f'with those late; RMS {rms:.6f} L; lockstep {rms_ref:.6f} L; difference '
+          f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
+    assert run.completed and math.isfinite(rms)
+    assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE[controller])
 
 
 def test_two_namespaced_ships_in_real_time_follow_their_lockstep_runs(ros_node, tmp_path):
     from kcs_interfaces.msg import ShipState
     from rosgraph_msgs.msg import Clock
 
-    from kcs_bringup.compare import analyse_run
-    from kcs_recording import bag_io
     from kcs_sim import messages as m
     from kcs_sim.node_utils import QOS_STREAM
 
@@ -260,18 +354,4 @@ def test_two_namespaced_ships_in_real_time_follow_their_lockstep_runs(ros_node, 
                     executor=ros_node.executor_)
     assert len(root_states) == 0 and len(root_clock) == 0, (len(root_states), len(root_clock))
     for name, (ns, scenario, controller) in REALTIME_RUNS.items():
-        bag, summary = runs[name]
-        assert summary['completed'] and summary['mode'] == 'realtime', summary
-        data = bag_io.read_run(bag)
-        assert set(data.state.controller) <= {controller, 'none'}, set(data.state.controller)
-        assert data.state.step.tolist() == list(range(summary['steps'] + 1))
-        run = analyse_run(bag)
-        ref = _in_process(scenario, controller)
-        rms, rms_ref = run.metrics['rms_cte_L'], ref.metrics['rms_cte_L']
-        misses = int(data.state.command_timeouts[-1])
-        print(f'{name} ({ns}, {scenario}, {controller}) at {REALTIME_SPEED_UP:g}x: '
-              f"{len(run.time_s)} steps, real-time factor {summary['real_time_factor']:.1f}, "
-              f'misses {misses}, RMS {rms:.6f} L; lockstep {rms_ref:.6f} L; '
-              f'difference {100 * (rms - rms_ref) / rms_ref:+.3f} %')
-        assert run.completed and math.isfinite(rms)
-        assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE)
+        _check_realtime_ship(name, *runs[name], ns, scenario, controller)
