@@ -271,19 +271,23 @@ def _commands_by_step(bag: Path) -> dict:
     return out
 
 
-def _applied_schedule(bag: Path, state) -> list:
-    """Per step k (state k -> k + 1): the state whose answer was applied (k on time, k - 1 one
-    step late, ...), or None for the simulator's initial command; AssertionError if a step
-    applied none of the last LAG_MAX + 1 answers."""
+def _applied_schedule(bag: Path, state) -> tuple:
+    """(schedule, unrecorded): per step k (state k -> k + 1) the state whose answer was applied
+    (k on time, k - 1 one step late, ...; None for the simulator's initial command), and the
+    steps whose answer is not in the bag (taken as on time: the track check then decides).
+    AssertionError if a step applied none of the last LAG_MAX + 1 recorded answers."""
     commands = _commands_by_step(bag)
-    schedule = []
+    schedule, unrecorded = [], []
     for k in range(len(state) - 1):
         applied = state.rudder_command_rad[k + 1]
         j = next((k - lag for lag in range(LAG_MAX + 1)
                   if abs(commands.get(k - lag, np.inf) - applied) <= 1e-12), None)
+        if j is None and k not in commands and abs(applied) > 1e-12:
+            j = k
+            unrecorded.append(k)
         assert j is not None or k < 2 and abs(applied) <= 1e-12, (k, applied)
         schedule.append(j)
-    return schedule
+    return schedule, unrecorded
 
 
 class _Scheduled:
@@ -320,7 +324,7 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
     data = bag_io.read_run(bag)
     assert set(data.state.controller) <= {controller, 'none'}, set(data.state.controller)
     assert data.state.step.tolist() == list(range(summary['steps'] + 1))
-    schedule = _applied_schedule(bag, data.state)
+    schedule, unrecorded = _applied_schedule(bag, data.state)
     late = [k - j for k, j in enumerate(schedule) if j is not None and j < k]
     make = PDILOSController if controller == 'pd' else DDPGController.from_file
     ref = run_closed_loop(scenario, _Scheduled(make(), schedule))
@@ -333,8 +337,9 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
     rms, rms_ref = run.metrics['rms_cte_L'], lockstep.metrics['rms_cte_L']
     print(f'{name} ({ns}, {scenario}, {controller}) at {REALTIME_SPEED_UP:g}x: '
           f"{len(run.time_s)} steps, real-time factor {summary['real_time_factor']:.1f}, "
-          f'late steps {len(late)} (max {max(late, default=0)}), equal to the in-process run '
-          f'with those late; RMS {rms:.6f} L; lockstep {rms_ref:.6f} L; difference '
+          f'late steps {len(late)} (max {max(late, default=0)}), answers missing in the bag '
+          f'{unrecorded}, equal to the in-process run with those late; RMS {rms:.6f} L; '
+          f'lockstep {rms_ref:.6f} L; difference '
           f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
     assert run.completed and math.isfinite(rms)
     assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE[controller])
