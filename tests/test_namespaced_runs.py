@@ -247,8 +247,9 @@ LAG_MAX = 5
 #: median 0.02 %): its policy acts near the rudder limit, so one late answer in a turn moves
 #: the whole rest of the track. Measured here at 50x (two ships sharing two cores, 112 ms of
 #: wall time per step), ten runs, seven with one or both cores kept busy: PD 0.000 to
-#: +0.37 %, DDPG -7.1 to 0.000 % (0 % where no step was late). 2 % for PD-ILOS (as test_interactive.py), 15 % for DDPG (above its worst one
-#: late step); what pins the runs down is the schedule check above (1e-9 L).
+#: +0.37 %, DDPG -7.1 to 0.000 % (0 % where no step was late). 2 % for PD-ILOS (as
+#: test_interactive.py), 15 % for DDPG (above its worst single late step); what pins the runs
+#: down is the schedule check above (1e-9 L).
 RMS_REL_TOLERANCE = {'pd': 0.02, 'ddpg': 0.15}
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
