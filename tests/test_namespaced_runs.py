@@ -131,9 +131,10 @@ def test_namespaced_runs_at_once_equal_their_in_process_runs(lockstep_runs):
         assert result.completed and result.controller == controller
         assert result.metrics['rms_cte_L'] == pytest.approx(ref.metrics['rms_cte_L'],
                                                             rel=1e-9, abs=1e-12)
+        gap_L = max(np.abs(run.state.x_L[:k_end + 1] - ref.x_L).max(),
+                    np.abs(run.state.y_L[:k_end + 1] - ref.y_L).max())
         print(f"{name} ({ns or '/'}, {scenario}, {controller}): {n} states, "
-              f"max |bag - in-process| = "
-              f"{max(np.abs(run.state.x_L[:k_end + 1] - ref.x_L).max(), np.abs(run.state.y_L[:k_end + 1] - ref.y_L).max()):.3g} L, "
+              f"max |bag - in-process| = {gap_L:.3g} L, "
               f"RMS {result.metrics['rms_cte_L']:.6f} L, wall {summary['wall_time_s']:.1f} s")
     # /ship1 reads and compares like the root run of the same scenario.
     root, ship1 = analysed['root'], analysed['ship1']
