@@ -156,6 +156,12 @@ class Monitor:
                 GuidanceStatus, namespace + topic, lambda msg, n=name: self._on_status(n, msg),
                 QOS_HISTORY)
 
+    def missing_nodes(self, names) -> list:
+        """Those of the node ``names`` (the graph's, under the monitor's namespace) that
+        the monitor does not see yet."""
+        seen = {f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces()}
+        return [n for n in names if f'{self.namespace}/{n}' not in seen]
+
     def _on_status(self, name: str, msg) -> None:
         self.statuses[name] = msg
         if name != self.controller:
@@ -369,13 +375,32 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     return summary
 
 
+#: Wall seconds the graph's nodes may take to appear before the run counts as stalled. A node
+#: still starting is not a stall: under load the agent's imports (torch) alone took 7 s and
+#: the 15 s stall clock, counted from the first process start, ended a run in the soak.
+START_TIMEOUT_S = 180.0
+
+
 def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
            stall_timeout_s: float, swap: Optional[tuple], log) -> tuple:
-    """Spin the monitor until finished / time limit / stall: (end reason, swap record)."""
-    last_count, last_change = 0, time.monotonic()
+    """Spin the monitor until finished / time limit / stall: (end reason, swap record).
+
+    The stall clock (``stall_timeout_s`` without a new state) runs once every node of the
+    graph is visible to the monitor; until then only ``START_TIMEOUT_S`` applies.
+    """
+    last_count = 0
+    t0 = last_change = time.monotonic()
+    waiting_for, next_look = list(procs), 0.0
     swap_record = None
     while True:
         monitor.spin_for(0.05)
+        now = time.monotonic()
+        if waiting_for and now >= next_look:
+            waiting_for, next_look = monitor.missing_nodes(waiting_for), now + 0.5
+            last_change = now
+            if waiting_for and now - t0 > START_TIMEOUT_S:
+                log(f'  nodes not in the graph after {START_TIMEOUT_S:g} s: {waiting_for}')
+                return 'stalled', swap_record
         for name, proc in procs.items():
             if not proc.alive():
                 raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'

@@ -74,6 +74,7 @@ class AgentNode(Node):
         self._path = None
         self._needs_reset = False
         self._last_step = None
+        self._last_command = None
         self._finished_logged = False
         self._warn = ThrottledWarnings(self.get_logger())
         self.get_logger().info(f'DDPG policy from {self.controller.source} (switch radius '
@@ -91,12 +92,17 @@ class AgentNode(Node):
             self._path = got[:2]
             self._needs_reset = True
             self._last_step = None
+            self._last_command = None
 
     def _on_state(self, msg: ShipState) -> None:
         if self._path is None:
             self._warn('nopath', 'no path yet: waiting for /kcs/path')
             return
         if self._last_step is not None and msg.step == self._last_step:
+            # A re-offered state 0 (the simulator had not matched the first answer): the same
+            # command again; the controller does not step twice.
+            if self._last_command is not None:
+                self.pub.publish(self._last_command)
             return
         state = m.state_nd_from_msg(msg)
         if self._needs_reset or (self._last_step is not None and msg.step < self._last_step):
@@ -109,10 +115,12 @@ class AgentNode(Node):
         delta_c = self.controller.act(state, self._p['decision_period_s'] / c.TIME_SCALE_S)
         self._last_step = msg.step
         if delta_c is None:
+            self._last_command = None
             self._warn('nan', f'step {msg.step}: {self.controller.last_reason}')
             return
-        self.pub.publish(RudderCommand(header=msg.header, rudder_angle_rad=float(delta_c),
-                                       source=self._p['source'], step=msg.step))
+        self._last_command = RudderCommand(header=msg.header, rudder_angle_rad=float(delta_c),
+                                           source=self._p['source'], step=msg.step)
+        self.pub.publish(self._last_command)
         status = self._status(msg)
         self.pub_status.publish(status)
         if status.finished and not self._finished_logged:

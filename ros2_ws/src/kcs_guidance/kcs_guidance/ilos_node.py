@@ -64,6 +64,7 @@ class ILOSNode(Node):
         self.create_subscription(ShipState, m.relative(m.TOPIC_STATE), self._on_state, QOS_STREAM)
         self._path = None          # (start_L, waypoints_L)
         self._last_step = None
+        self._last_status = None
         self._finished_logged = False
         self._warn = ThrottledWarnings(self.get_logger())
         self.get_logger().info(
@@ -104,6 +105,7 @@ class ILOSNode(Node):
             self._path = got[:2]
             self.guidance = got[2]
             self._last_step = None
+            self._last_status = None
             self._finished_logged = False
 
     def _on_state(self, msg: ShipState) -> None:
@@ -111,7 +113,12 @@ class ILOSNode(Node):
             self._warn('nopath', 'no path yet: waiting for /kcs/path')
             return
         if self._last_step is not None and msg.step == self._last_step:
-            return  # the simulator re-offers a state until it is answered
+            # The simulator re-offers state 0 until it is answered: the answer may have been
+            # published before the simulator (or the PD node) matched, and lost. Publish the
+            # same status again; the guidance does not integrate twice.
+            if self._last_status is not None:
+                self.pub.publish(self._last_status)
+            return
         state = m.state_nd_from_msg(msg)
         if not np.all(np.isfinite(state)):
             self._warn('nan', f'non-finite ship state at step {msg.step}: no guidance output')
@@ -140,6 +147,7 @@ class ILOSNode(Node):
         status.ilos_integral_m = float(out.y_int_L * c.L_M)
         status.finished = bool(self.guidance.finished)
         self.pub.publish(status)
+        self._last_status = status
         if status.finished and not self._finished_logged:
             self._finished_logged = True
             self.get_logger().info(f'path finished at step {msg.step} '
