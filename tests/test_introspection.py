@@ -35,6 +35,11 @@ def _until(args, check, tries=5):
 
 @pytest.fixture
 def simulator(node_process, ros_node):
+    return start_simulator(node_process, ros_node)
+
+
+def start_simulator(node_process, ros_node):
+    """A real-time simulator at 20x, once its states flow (the test node sees three)."""
     from kcs_interfaces.msg import ShipState
     from kcs_sim.messages import TOPIC_STATE
     from kcs_sim.node_utils import QOS_STREAM

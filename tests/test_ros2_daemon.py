@@ -99,6 +99,20 @@ def test_a_graceful_exit_is_followed_at_once():
     assert watch.verdict('/b', 50.1 + ri.CENSUS_QUIET_S + 1e-6) is False
 
 
+def test_the_node_list_waits_for_every_participant_of_the_host():
+    """`ros2 node list` through a daemon that just started: not the empty graph it has seen
+    so far, but once every bound participant is in the graph (or the quiet fallback)."""
+    watch = ri.GraphWatch(0.0, empty_after_s=5.0)
+    watch.update([], 0.1, frozenset({0, 1}), integrated=1)      # the daemon only, so far
+    assert not watch.settled(1.0)
+    watch.update(['/simulator'], 1.2, frozenset({0, 1}), integrated=2)
+    assert not watch.settled(1.2 + ri.CENSUS_QUIET_S - 0.01)
+    assert watch.settled(1.2 + ri.CENSUS_QUIET_S)
+    lone = ri.GraphWatch(0.0, empty_after_s=5.0)                 # no census: the fallbacks
+    lone.update([], 0.1)
+    assert not lone.settled(4.9) and lone.settled(5.0)
+
+
 def test_discovery_slots_from_proc_net_udp():
     # domain 3: base port 7400 + 750 + 10 = 8160; slot s at 8160 + 2 s (user ports are odd)
     def row(port, ip='00000000'):
@@ -135,16 +149,8 @@ def daemon_stopped():
 
 
 def _simulator(node_process, ros_node):
-    from kcs_interfaces.msg import ShipState
-    from kcs_sim.messages import TOPIC_STATE
-    from kcs_sim.node_utils import QOS_STREAM
-
-    states = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_STREAM)
-    sim = node_process('kcs_sim', 'simulator',
-                       params={'mode': 'realtime', 'speed_up': 20, 'controller': 'pd'})
-    assert roskit.wait_until(lambda: len(states) > 2, 60, executor=ros_node.executor_), \
-        sim.output()
-    return sim
+    from test_introspection import start_simulator
+    return start_simulator(node_process, ros_node)
 
 
 @pytest.mark.ros

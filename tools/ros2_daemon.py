@@ -41,7 +41,6 @@ import ros2_introspect as ri
 
 DEFAULT_IDLE_S = 900.0      #: the daemon exits after this long without a request
 START_WAIT_S = 30.0         #: longest wait for a daemon just started (a loaded machine)
-STABLE_S = 0.6              #: `graph` answers once the node names stayed the same this long
 EMPTY_GRAPH_S = 5.0         #: an empty graph counts as settled after this long unchanged
 _ENV_KEYS = ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS', 'ROS_LOCALHOST_ONLY',
              'RMW_IMPLEMENTATION', 'FASTRTPS_DEFAULT_PROFILES_FILE')
@@ -230,10 +229,11 @@ class _Daemon:
             self.tick(0.02)
 
     def graph(self, spin_s: float) -> Dict[str, Any]:
+        # The same rule as "Node not found": a daemon that just started has not heard from
+        # every participant yet, and a list of nothing is not an answer.
         deadline = time.monotonic() + spin_s
         self.tick()
-        while self.watch.quiet_for_s(time.monotonic()) < STABLE_S \
-                and time.monotonic() < deadline:
+        while not self.watch.settled(time.monotonic()) and time.monotonic() < deadline:
             self.tick(0.02)
         return {'nodes': ri.full_node_names(self.node),
                 'topics': [[n, list(t)] for n, t in

@@ -177,6 +177,11 @@ class GraphWatch:
         return (self.slots is not None and self.integrated >= len(self.slots)
                 and self.departures == 0)
 
+    def settled(self, now_s: float) -> bool:
+        """True once a node not in the graph would be called absent: the list is complete
+        (for ``node list``; '/' is no node's name)."""
+        return self.verdict('/', now_s) is False
+
     def verdict(self, wanted: str, now_s: float) -> Optional[bool]:
         """True: ``wanted`` ('/ns/name') is there; False: it is absent; None: wait and see."""
         if wanted in self.names:
