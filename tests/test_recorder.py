@@ -62,7 +62,7 @@ class GatedController:
     def __init__(self, node, rudder_rad: float, last_step: int):
         from kcs_interfaces.msg import RudderCommand, ShipState
         from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE
-        from kcs_sim.node_utils import QOS_STREAM
+        from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
         self.node = node
         self.RudderCommand = RudderCommand
@@ -71,7 +71,7 @@ class GatedController:
         self.seen = []          # every /kcs/state message received, re-offers included
         self.answered = set()
         self.go = False
-        self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_STREAM)
+        self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_HISTORY)
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg) -> None:
@@ -331,3 +331,28 @@ def test_sigkilled_recording_keeps_all_but_its_last_second(node_process, ros_nod
     assert lost_s <= 1.5, (len(steps), len(sent_at), lost_s)
     assert recover_main([str(bag)]) == 2                    # the destination exists now
     assert recover_main([str(tmp_path / 'nothing')]) == 2
+
+
+def test_commands_published_before_the_recorder_matched_are_recorded(node_process, ros_node,
+                                                                      tmp_path):
+    """The controllers publish /kcs/rudder_command with history: a recorder whose
+    subscription matched after the first commands still records them (the soak once lacked
+    a run's first command)."""
+    from kcs_interfaces.msg import RudderCommand
+    from kcs_sim import messages as m
+    from kcs_sim.node_utils import QOS_HISTORY
+
+    pub = ros_node.create_publisher(RudderCommand, m.TOPIC_RUDDER, QOS_HISTORY)
+    for k in range(3):
+        cmd = RudderCommand(rudder_angle_rad=0.01 * k, source='pd', step=k)
+        cmd.header.stamp = m.seconds_to_stamp(5.588 * k)
+        pub.publish(cmd)
+    bag = tmp_path / 'late'
+    rec = node_process('kcs_recording', 'recorder',
+                       params={'output': str(bag), 'topics': ['/kcs/rudder_command']})
+    assert wait_recorder(ros_node, lambda st: st['topics'].get(m.TOPIC_RUDDER, {})
+                         .get('count') == 3, 60), rec.output()
+    assert rec.stop() == 0
+    got = [msg for topic, _, _, msg in _read_all(bag) if topic == m.TOPIC_RUDDER]
+    assert [c.step for c in got] == [0, 1, 2]
+    assert [c.rudder_angle_rad for c in got] == [0.0, 0.01, 0.02]

@@ -17,7 +17,7 @@ class ScriptedController:
     def __init__(self, node, rudder_of, sources=('pd',), answer_until=10**9):
         from kcs_interfaces.msg import RudderCommand, ShipState
         from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE
-        from kcs_sim.node_utils import QOS_STREAM
+        from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
         self.RudderCommand = RudderCommand
         self.rudder_of = rudder_of
@@ -25,7 +25,7 @@ class ScriptedController:
         self.answer_until = answer_until
         self.states = []
         self.received = 0          # every message, re-offers included
-        self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_STREAM)
+        self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_HISTORY)
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg):

@@ -66,7 +66,10 @@ class AgentNode(Node):
             self.controller = DDPGController.from_file(path, **kwargs)
         except (PolicyLoadError, OSError, ValueError) as exc:
             raise StartupError(f"invalid parameter 'model': cannot load policy: {exc}") from None
-        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER), QOS_STREAM)
+        # With history (TRANSIENT_LOCAL): a recorder whose subscription matched a moment late
+        # still gets the first commands; the simulator subscribes without it (no stale ones).
+        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER),
+                                         QOS_HISTORY)
         self.pub_status = self.create_publisher(GuidanceStatus, m.relative(m.TOPIC_AGENT_STATUS),
                                                 QOS_HISTORY)
         self.create_subscription(WaypointPath, m.relative(m.TOPIC_PATH), self._on_path, QOS_LATCHED)

@@ -43,7 +43,10 @@ class PDNode(Node):
             raise StartupError(f'invalid PD parameters: {exc}') from None
         self.add_on_set_parameters_callback(lambda ps: validate_runtime_change(self, ps))
         self.add_post_set_parameters_callback(self._apply)
-        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER), QOS_STREAM)
+        # With history (TRANSIENT_LOCAL): a recorder whose subscription matched a moment late
+        # still gets the first commands; the simulator subscribes without it (no stale ones).
+        self.pub = self.create_publisher(RudderCommand, m.relative(m.TOPIC_RUDDER),
+                                         QOS_HISTORY)
         self.create_subscription(ShipState, m.relative(m.TOPIC_STATE), self._on_state, QOS_STREAM)
         # TRANSIENT_LOCAL, as the ILOS node publishes: the guidance of state 0 may be published
         # before this subscription matched the ILOS publisher (ILOS answers each step once, the
