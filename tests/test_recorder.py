@@ -356,3 +356,25 @@ def test_commands_published_before_the_recorder_matched_are_recorded(node_proces
     got = [msg for topic, _, _, msg in _read_all(bag) if topic == m.TOPIC_RUDDER]
     assert [c.step for c in got] == [0, 1, 2]
     assert [c.rudder_angle_rad for c in got] == [0.0, 0.01, 0.02]
+
+
+def test_closing_a_recorder_in_process_leaves_the_signal_mask_as_it_was(tmp_path):
+    """close() holds SIGINT/SIGTERM off while it finishes the file, then puts the mask back:
+    left blocked, it was inherited by every process started afterwards (later node processes
+    of the test session could then not be stopped but with SIGKILL)."""
+    import signal
+
+    import rclpy
+
+    from kcs_recording.recorder import RecorderNode
+
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    rclpy.init(args=['--ros-args', '-p', f"output:={tmp_path / 'bag'}"])
+    try:
+        node = RecorderNode()
+        node.close()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, set()) == before
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()

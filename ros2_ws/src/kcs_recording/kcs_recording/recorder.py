@@ -394,8 +394,12 @@ class RecorderNode(Node):
         if self._closed or self.writer is None:
             self._closed = True
             return
-        # The process is ending: a second Ctrl-C or a SIGTERM must not cut the file short.
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        # A second Ctrl-C or a SIGTERM must not cut the file short: held off while it is
+        # finished, then the thread's mask is put back (a signal that came meanwhile is
+        # delivered then). Left blocked, the mask was inherited by every process this one
+        # started afterwards: a test that closed a recorder in-process left later node
+        # processes deaf to SIGINT and SIGTERM.
+        old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
             try:
                 self._drain()
@@ -405,6 +409,7 @@ class RecorderNode(Node):
         finally:
             self.writer = None
             print(self.summary(), flush=True)
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
 
 
 class _RecorderExecutor(SingleThreadedExecutor):
