@@ -44,6 +44,11 @@ PARAMS = [
 ]
 
 WAIT_LOG_PERIOD_S = 5.0   # wall seconds between "waiting for the simulator" lines
+#: Wall seconds without an answer before the reset is asked again. The simulator may have
+#: served it and its response been dropped ("failed to send response (timeout)": the
+#: service's writer had not matched this client's reader yet); a reset to the same start is
+#: the same reset twice.
+RESET_RETRY_S = 5.0
 
 
 def enu_path_msg(msg: WaypointPath) -> Path:
@@ -107,6 +112,7 @@ class PathNode(Node):
         self.client = self.create_client(Reset, p['reset_service'])
         self._service = self.resolve_service_name(p['reset_service'])   # for the log
         self._future = None
+        self._asked_at = -math.inf
         self._last_wait_log = -math.inf
         self._timer = self.create_timer(0.2, self._try_reset)
         log.info(f"waiting for {self._service} to set the ship's start")
@@ -129,8 +135,14 @@ class PathNode(Node):
                                            '(or set_start:=false)')
                 return
             self._future = self.client.call_async(start_request(self.scenario))
+            self._asked_at = time.monotonic()
             return
         if not self._future.done():
+            if time.monotonic() - self._asked_at >= RESET_RETRY_S:
+                self.client.remove_pending_request(self._future)
+                self._future = None
+                self.get_logger().info(f'no answer from {service} in {RESET_RETRY_S:g} s: '
+                                       'asking again')
             return
         self._timer.cancel()
         result = self._future.result()
