@@ -187,8 +187,10 @@ class SimulatorNode(Node):
     def _set_odom(self, on: bool) -> None:
         """Create (on) or destroy (off) the /kcs/odom publisher."""
         if on and self.pub_odom is None:
+            # With history, as /kcs/state: a recorder matched late still gets the first
+            # poses (a short namespaced run once had none of its 55 recorded).
             self.pub_odom = self.create_publisher(Odometry, m.relative(m.TOPIC_ODOM),
-                                                  QOS_STREAM)
+                                                  QOS_HISTORY)
         elif not on and self.pub_odom is not None:
             self.destroy_publisher(self.pub_odom)
             self.pub_odom = None
