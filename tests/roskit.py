@@ -20,6 +20,17 @@ from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_comman
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# A short two-leg scenario (about 14 L of path) that the node and graph tests sail.
+SHORT_PATH_YAML = """\
+name: short_test
+description: "Two legs, about 14 L of path."
+path:
+  waypoints_L:
+    - [6.0, 0.0]
+    - [10.0, 6.0]
+start: {x_L: 0.0, y_L: 1.0, psi_deg: 0.0, u_nd: 1.0}
+"""
+
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0, spin=None,
                executor=None, step_s: float = 0.05) -> bool:

@@ -10,15 +10,7 @@ import roskit
 
 pytestmark = pytest.mark.ros
 
-SHORT_PATH = """\
-name: short_test
-description: "Two legs, about 14 L of path."
-path:
-  waypoints_L:
-    - [6.0, 0.0]
-    - [10.0, 6.0]
-start: {x_L: 0.0, y_L: 1.0, psi_deg: 0.0, u_nd: 1.0}
-"""
+SHORT_PATH = roskit.SHORT_PATH_YAML
 
 
 def _start_graph(node_process, scenario_file, extra_sim=None):
