@@ -14,8 +14,9 @@ bag times as the original.
 
 Real time: two namespaced ships on the ellipse at once (PD-ILOS in /ship1, DDPG in /ship2)
 at 50x real time; both complete, nothing reaches the root namespace, each track equals the
-in-process run with the same late steps (read from the bag) to 1e-9 L, and each RMS
-cross-track error equals the plain lockstep run's within RMS_REL_TOLERANCE (see there).
+in-process run with the same late steps (read from the bag) to 1e-9 L, and so does its RMS
+cross-track error (PD-ILOS's also within 2 % of the plain lockstep run's; see
+RMS_REL_TOLERANCE_PD).
 """
 from __future__ import annotations
 
@@ -247,17 +248,17 @@ TRACK_ATOL_L = 1e-9
 #: Answers more than this many steps old are not looked for (a run holding its rudder longer
 #: fails: a step that applied none of its own controller's recent answers).
 LAG_MAX = 5
-#: Tolerance on each ship's RMS cross-track error against the plain lockstep run (no late
-#: step): the effect of the late steps. `python3 tools/late_step_sensitivity.py` runs the
-#: ellipse in process with one step late, at every other step: PD-ILOS's RMS changes by at
-#: most 0.47 % (95th percentile 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %,
-#: median 0.02 %): its policy acts near the rudder limit, so one late answer in a turn moves
-#: the whole rest of the track. Measured here at 50x (two ships sharing two cores, 112 ms of
-#: wall time per step), ten runs, seven with one or both cores kept busy: PD 0.000 to
-#: +0.37 %, DDPG -7.1 to 0.000 % (0 % where no step was late). 2 % for PD-ILOS (as
-#: test_interactive.py), 15 % for DDPG (above its worst single late step); what pins the runs
-#: down is the schedule check above (1e-9 L).
-RMS_REL_TOLERANCE = {'pd': 0.02, 'ddpg': 0.15}
+#: The RMS cross-track error the comparison reads from the bag must equal the in-process run
+#: with the same late steps (1e-9 relative), and the plain lockstep run's exactly when no step
+#: was late. Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
+#: any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
+#: step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th percentile
+#: 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy acts near
+#: the rudder limit, so one late answer in a turn moves the whole rest of the track, and a few
+#: late steps add up (-17.0 % with 3 late steps at a real-time factor of 37, seen on a slower
+#: 2-core machine with one core busy). So: 2 % for PD-ILOS (as test_interactive.py); for DDPG
+#: the difference is printed, not bounded; what pins both runs down is the schedule check.
+RMS_REL_TOLERANCE_PD = 0.02
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
                  'ship2': ('/ship2', 'ellipse_calm', 'ddpg')}
@@ -350,7 +351,11 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
           f'lockstep {rms_ref:.6f} L; difference '
           f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
     assert run.completed and math.isfinite(rms)
-    assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE[controller])
+    assert rms == pytest.approx(ref.metrics['rms_cte_L'], rel=1e-9, abs=1e-12)
+    if not late:
+        assert rms == pytest.approx(rms_ref, rel=1e-9, abs=1e-12)
+    if controller == 'pd':
+        assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE_PD)
 
 
 def test_two_namespaced_ships_in_real_time_follow_their_lockstep_runs(ros_node, tmp_path):
