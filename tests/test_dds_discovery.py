@@ -1,7 +1,9 @@
-"""DDS discovery under LOCALHOST: participants beyond slot 31 of a domain still meet.
+"""DDS discovery under LOCALHOST: participants beyond slot 31 of a domain still meet, and a
+service answers a client whose response reader is discovered late.
 
 See docs/architecture.md, "DDS discovery": without the project's Fast DDS profile, two
-participants that both hold a discovery slot >= 32 of their domain never match.
+participants that both hold a discovery slot >= 32 of their domain never match, and a service
+drops its response when the client's response reader has not matched within 100 ms.
 """
 from __future__ import annotations
 
@@ -42,6 +44,42 @@ def test_profile_covers_every_slot_of_a_domain():
     ranges = [int(e.text) for e in ET.parse(dds_profile_path()).iter(ns + 'maxInitialPeersRange')]
     # Slot s of domain d listens on 7400 + 250 d + 10 + 2 s: below the next domain for s < 120.
     assert ranges and max(ranges) >= 120
+
+
+SERVICE = '''
+import rclpy
+from std_srvs.srv import Trigger
+rclpy.init()
+node = rclpy.create_node('profile_probe', start_parameter_services=False)
+node.create_service(Trigger, 'probe', lambda req, resp: resp)
+client = node.create_client(Trigger, 'probe')
+assert client.wait_for_service(timeout_sec=30.0)
+future = client.call_async(Trigger.Request())
+rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
+print('answered', future.done(), flush=True)
+rclpy.try_shutdown()
+'''
+
+
+def test_profile_gives_services_time_to_match_their_client():
+    """The response writer waits for the client's response reader up to its reliability
+    max_blocking_time (the "service" profile; 100 ms by default), and Fast DDS loads the file
+    without a parse error: a file it cannot parse is dropped whole, the slot fix with it."""
+    import xml.etree.ElementTree as ET
+
+    from kcs_bringup.processes import dds_environment, dds_profile_path
+
+    ns = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
+    root = ET.parse(dds_profile_path()).getroot()
+    service = [e for e in root.iter(ns + 'publisher') if e.get('profile_name') == 'service']
+    assert len(service) == 1
+    blocking = service[0].find(f'{ns}qos/{ns}reliability/{ns}max_blocking_time')
+    wait_s = int(blocking.find(ns + 'sec').text) + int(blocking.find(ns + 'nanosec').text) * 1e-9
+    assert wait_s >= 2.5          # above the slowest endpoint discovery measured here (2.3 s)
+    out = subprocess.run([sys.executable, '-c', SERVICE], capture_output=True, text=True,
+                         timeout=120, env=dds_environment(dict(os.environ)))
+    assert out.returncode == 0 and 'answered True' in out.stdout, out.stdout + out.stderr
+    assert 'XMLPARSER' not in out.stdout + out.stderr, out.stdout + out.stderr
 
 
 def test_recorder_and_replay_beyond_slot_31_match(node_process, ros_node, tmp_path):

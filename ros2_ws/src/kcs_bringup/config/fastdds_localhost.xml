@@ -16,6 +16,16 @@
   (ports 7400 + 250 d + 10 + 2 slot stay below the next domain for slot < 120). rmw_fastrtps
   keeps the transports of this profile and adds its own; discovery still goes to 127.0.0.1
   only (no multicast locator), so the graph stays on this machine.
+
+  Services: a service answers through a response writer that must first have matched the
+  client's response reader; rmw_fastrtps (8.4, Jazzy) waits for that match at most the
+  response writer's reliability max_blocking_time, 100 ms by default, and otherwise drops the
+  response ("failed to send response ... (timeout): client will not receive response"; the
+  service-discovery race of ros2/ros2#1253; the wait reads the profile named "service" since
+  ros2/rmw_fastrtps#704). On a loaded 2-core machine two participants discover each other's
+  endpoints up to about 2.3 s apart, so a client that had already found the service waited for
+  ever (the path node's reset, the recorder's ~/status in test_recorder). The wait ends as soon
+  as the reader matches; 5 s covers the slowest discovery measured here with a margin.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -33,4 +43,14 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <publisher profile_name="service">
+    <qos>
+      <reliability>
+        <max_blocking_time>
+          <sec>5</sec>
+          <nanosec>0</nanosec>
+        </max_blocking_time>
+      </reliability>
+    </qos>
+  </publisher>
 </profiles>

@@ -46,9 +46,11 @@ PARAMS = [
 WAIT_LOG_PERIOD_S = 5.0   # wall seconds between "waiting for the simulator" lines
 #: Wall seconds without an answer before the reset is asked again. The simulator may have
 #: served it and its response been dropped ("failed to send response (timeout)": the
-#: service's writer had not matched this client's reader yet); a reset to the same start is
-#: the same reset twice.
-RESET_RETRY_S = 5.0
+#: service's writer had not matched this client's reader yet). The project's Fast DDS profile
+#: makes the service wait up to 5 s for that match (docs/architecture.md, "Services under
+#: load"); this covers a profile the user replaced. A reset to the same start is the same
+#: reset twice.
+RESET_RETRY_S = 10.0
 
 
 def enu_path_msg(msg: WaypointPath) -> Path:
