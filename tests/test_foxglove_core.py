@@ -183,3 +183,32 @@ def test_shipped_layouts_name_what_the_bridge_and_the_bags_carry():
     for path in _layout_fields(bag):
         topic, name = path.split('.', 1)
         assert name in fields[topic], path
+
+
+def test_a_series_row_is_due_once_per_step_whichever_of_state_and_status_comes_first():
+    """A loaded bridge's executor may take step k's status before step k's state: the row of
+    step k must still be given (it once was not: only rows whose status came second), once."""
+    from kcs_interfaces.msg import GuidanceStatus
+    from kcs_bringup import foxglove_core as fc
+    from kcs_sim import messages as m
+
+    def status(k, cte=-5.0):
+        return GuidanceStatus(step=k, cross_track_error_m=cte, desired_heading_rad=0.0)
+
+    view = fc.ShipView()
+    assert not view.series_due()                          # nothing yet
+    assert view.on_state(_state(step=0, t=0.0))
+    view.status[m.TOPIC_GUIDANCE] = status(0)
+    assert view.series_due() and not view.series_due()    # state first, then status: once
+    view.status[m.TOPIC_GUIDANCE] = status(1)             # status of step 1 first
+    assert not view.series_due()                          # its state is not in yet
+    assert view.on_state(_state(x_L=3.1, step=1, t=5.6))
+    assert view.series_due()                              # the state completes it
+    assert fc.series_row(view)['cross_track_error_m'] == -5.0
+    assert not view.on_state(_state(x_L=3.1, step=1, t=5.6))   # a re-offer
+    view.status[m.TOPIC_GUIDANCE] = status(1)             # and its repeated status
+    assert not view.series_due()                          # no second row of step 1
+    assert view.on_state(_state(x_L=9.0, step=0, t=0.0))  # a reset: the old status is gone
+    assert view.status == {} and not view.series_due()
+    view.status[m.TOPIC_GUIDANCE] = status(0, cte=2.0)
+    assert view.series_due() and fc.series_row(view)['cross_track_error_m'] == 2.0

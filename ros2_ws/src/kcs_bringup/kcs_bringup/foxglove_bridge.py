@@ -126,6 +126,8 @@ class FoxgloveBridge(Node):
         ch.pose.log(fc.ship_pose(msg), log_time=log_time)
         ch.tf.log(fc.ship_transform(view), log_time=log_time)
         ch.scene.log(fc.scene_update(view, self._p['lookahead_L']), log_time=log_time)
+        if view.series_due():                  # its status came first
+            self._log_series(ns)
 
     def _on_path(self, ns: str, msg: WaypointPath) -> None:
         if len(msg.x_north_m) != len(msg.y_east_m):
@@ -138,12 +140,12 @@ class FoxgloveBridge(Node):
     def _on_status(self, ns: str, msg: GuidanceStatus, topic: str) -> None:
         view = self.views[ns]
         view.status[topic] = msg
-        state = view.state
-        if state is None or int(msg.step) != int(state.step) or view.active_status() is not msg:
-            return
-        row = fc.series_row(view)
-        self.channels[ns].series.log(json.dumps(row),
-                                     log_time=fc.time_ns(row['time_s']))
+        if view.series_due():                  # its state came first
+            self._log_series(ns)
+
+    def _log_series(self, ns: str) -> None:
+        row = fc.series_row(self.views[ns])
+        self.channels[ns].series.log(json.dumps(row), log_time=fc.time_ns(row['time_s']))
 
     def close(self) -> None:
         """Stop the server (run_node calls this before the node is destroyed)."""

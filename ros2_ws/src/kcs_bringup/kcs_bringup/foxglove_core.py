@@ -122,6 +122,7 @@ class ShipView:
     track_enu: Deque[Tuple[float, float]] = field(
         default_factory=lambda: deque(maxlen=TRACK_POINTS))
     last_step: int = -1
+    series_step: int = -1              # the last step whose series row was given
 
     @property
     def base_frame(self) -> str:
@@ -146,12 +147,28 @@ class ShipView:
         same_step = step == self.last_step and self.state is not None
         if step < self.last_step or (same_step and not _same_pose(self.state, msg)):
             self.track_enu.clear()             # the simulator was reset: a new track
+            self.status.clear()                # the statuses answered the old track
+            self.series_step = -1
         elif same_step:
             self.state = msg
             return False
         self.last_step = int(msg.step)
         self.state = msg
         self.track_enu.append((float(msg.y_east_m), float(msg.x_north_m)))
+        return True
+
+    def series_due(self) -> bool:
+        """True once per step of a track, when the latest state and the obeyed controller's
+        status are of the same step: the series row of that step can be given. Called on a
+        state and on a status, since either may arrive second (a bridge whose executor finds
+        both ready takes them in its own order)."""
+        status = self.active_status()
+        if self.state is None or status is None:
+            return False
+        step = int(self.state.step)
+        if int(status.step) != step or step == self.series_step:
+            return False
+        self.series_step = step
         return True
 
     def active_status(self):
