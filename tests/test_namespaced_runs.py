@@ -300,21 +300,33 @@ def _applied_schedule(bag: Path, state) -> tuple:
 
 
 class _Scheduled:
-    """The in-process controller, its answers applied as ``schedule`` says (see above)."""
+    """The in-process controller, its answers applied as ``schedule`` says (see above).
+
+    PD-ILOS's anti-windup is told whether the previous *applied* command sat at the rudder
+    limit, as the ILOS node reads it from the state it answers (``ShipState.rudder_command_rad``,
+    ``>= limit - 1e-12``); in process the controller would otherwise look at its own latest
+    answer, which differs after a late step (seen: step 1 late, the applied answer of state 0
+    saturated, state 1's own answer not, and the integral parted from state 2 on)."""
 
     def __init__(self, inner, schedule: list):
         self.inner, self.schedule, self.name = inner, schedule, inner.name
         self.answers = []
+        self.applied = None
 
     def reset(self, waypoints_L, state_nd) -> None:
         self.answers = []
+        self.applied = None
         self.inner.reset(waypoints_L, state_nd)
 
     def act(self, state_nd, dt_nd: float) -> float:
+        pd = getattr(self.inner, 'pd', None)
+        if pd is not None and self.applied is not None:
+            pd.saturated = abs(self.applied) >= pd.rudder_limit_rad - 1e-12
         self.answers.append(self.inner.act(state_nd, dt_nd))
         k = len(self.answers) - 1
         j = self.schedule[k] if k < len(self.schedule) else k
-        return 0.0 if j is None else self.answers[j]
+        self.applied = 0.0 if j is None else self.answers[j]
+        return self.applied
 
     @property
     def finished(self) -> bool:
