@@ -92,6 +92,27 @@ def test_batched_env_matches_single_env():
             assert rew_b[i] == pytest.approx(rew_s, abs=1e-4)
 
 
+def test_batched_resets_equal_resets_one_ship_at_a_time():
+    """The autoreset observes all ended ships in one batch; each group's generator is drawn
+    in the same order, so paths, states, observations and the generators' states are the
+    ones of resetting ship by ship (in a random sea too: per-ship wind, current, rps)."""
+    cfg = EnvConfig(observation_scale=(4.0, math.pi, 20.0, 0.25), episode_waypoints=3,
+                    sea={"mode": "random", "wind_speed_mps": [0.0, 20.0], "seed": 3})
+    a = BatchedShipEnv(cfg, 4, group_seeds=[5, 6], autoreset=False)
+    b = BatchedShipEnv(cfg, 4, group_seeds=[5, 6], autoreset=False)
+    rows = np.array([0, 2, 3, 5, 6])
+    a.reset_ships(rows)
+    for i in rows:
+        b.reset_ship(int(i))
+    assert a.obs[rows].any()
+    np.testing.assert_array_equal(a.obs, b.obs)
+    np.testing.assert_array_equal(a.states, b.states)
+    for pa, pb in zip(a.paths, b.paths):
+        np.testing.assert_array_equal(pa, pb)
+    assert [r.bit_generator.state for r in a.rngs] == [r.bit_generator.state for r in b.rngs]
+    np.testing.assert_array_equal(a.manager.active_index, b.manager.active_index)
+
+
 def test_env_and_controller_build_the_same_observation():
     spec = ObservationSpec(scale=(4.0, math.pi, 20.0, 0.25))
     cfg = EnvConfig(observation_scale=spec.scale)

@@ -7,7 +7,7 @@ import pytest
 
 from kcs_guidance.controllers import ILOSGuidance, PDILOSConfig, PDILOSController
 from kcs_guidance.ilos import ILOS
-from kcs_guidance.pd import PDHeadingController
+from kcs_guidance.pd import PDHeadingController, command_at_limit
 from kcs_sim.constants import RUDDER_LIMIT_RAD, U_DES_MPS
 from kcs_sim.model import DELTA, PSI, R, Y, initial_state, step_nd, wind_from_to_rad
 
@@ -165,6 +165,27 @@ def test_conditional_integration_freezes_the_integral_after_a_saturated_command(
     ctrl.act(s2, DT)
     assert ctrl.status.integrated and ctrl.ilos.y_int_L > 0.0
     assert ctrl.status.errors.cross_track_error_L == pytest.approx(0.3)
+
+
+def test_anti_windup_reads_the_applied_command_when_the_caller_gives_it():
+    """A late answer: the ship got another command than the controller's latest; the
+    integral follows the command applied (as the ILOS node reads ShipState), both ways."""
+    lim = RUDDER_LIMIT_RAD
+    s = initial_state(y_L=3.0, psi_rad=math.pi)        # own answers saturated
+    ctrl = PDILOSController()
+    ctrl.reset(np.array([[400.0, 0.0]]), s, start_xy_L=(0.0, 0.0))
+    ctrl.act(s, DT)
+    assert ctrl.pd.saturated
+    ctrl.act(s, DT, applied_command_rad=0.5 * lim)     # applied: an older, smaller answer
+    assert ctrl.status.integrated
+    s2 = initial_state(y_L=0.3)                        # own answers not saturated
+    ctrl.reset(np.array([[400.0, 0.0]]), s2, start_xy_L=(0.0, 0.0))
+    ctrl.act(s2, DT)
+    assert not ctrl.pd.saturated
+    y1 = ctrl.ilos.y_int_L
+    ctrl.act(s2, DT, applied_command_rad=-lim)         # applied: a saturated one
+    assert not ctrl.status.integrated and ctrl.ilos.y_int_L == y1
+    assert command_at_limit(lim - 1e-13, lim) and not command_at_limit(lim - 1e-9, lim)
 
 
 def test_ilos_guidance_reports_the_course_error_of_the_state():

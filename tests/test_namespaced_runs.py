@@ -249,8 +249,8 @@ TRACK_ATOL_L = 1e-9
 #: fails: a step that applied none of its own controller's recent answers).
 LAG_MAX = 5
 #: The RMS cross-track error the comparison reads from the bag must equal the in-process run
-#: with the same late steps (1e-9 relative), and the plain lockstep run's exactly when no step
-#: was late. Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
+#: with the same late steps (1e-9 relative; with no step late that run is the plain lockstep
+#: run). Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
 #: any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
 #: step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th percentile
 #: 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy acts near
@@ -302,11 +302,11 @@ def _applied_schedule(bag: Path, state) -> tuple:
 class _Scheduled:
     """The in-process controller, its answers applied as ``schedule`` says (see above).
 
-    PD-ILOS's anti-windup is told whether the previous *applied* command sat at the rudder
-    limit, as the ILOS node reads it from the state it answers (``ShipState.rudder_command_rad``,
-    ``>= limit - 1e-12``); in process the controller would otherwise look at its own latest
-    answer, which differs after a late step (seen: step 1 late, the applied answer of state 0
-    saturated, state 1's own answer not, and the integral parted from state 2 on)."""
+    PD-ILOS is given the previous *applied* command (``applied_command_rad``), whose
+    saturation its anti-windup reads as the ILOS node reads it from the state it answers
+    (``ShipState.rudder_command_rad``); in process the controller would otherwise look at its
+    own latest answer, which differs after a late step (seen: step 1 late, the applied answer
+    of state 0 saturated, state 1's own answer not, and the integral parted from state 2 on)."""
 
     def __init__(self, inner, schedule: list):
         self.inner, self.schedule, self.name = inner, schedule, inner.name
@@ -319,10 +319,11 @@ class _Scheduled:
         self.inner.reset(waypoints_L, state_nd)
 
     def act(self, state_nd, dt_nd: float) -> float:
-        pd = getattr(self.inner, 'pd', None)
-        if pd is not None and self.applied is not None:
-            pd.saturated = abs(self.applied) >= pd.rudder_limit_rad - 1e-12
-        self.answers.append(self.inner.act(state_nd, dt_nd))
+        if self.name == 'pd' and self.applied is not None:
+            answer = self.inner.act(state_nd, dt_nd, applied_command_rad=self.applied)
+        else:
+            answer = self.inner.act(state_nd, dt_nd)
+        self.answers.append(answer)
         k = len(self.answers) - 1
         j = self.schedule[k] if k < len(self.schedule) else k
         self.applied = 0.0 if j is None else self.answers[j]
@@ -364,8 +365,6 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
           f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
     assert run.completed and math.isfinite(rms)
     assert rms == pytest.approx(ref.metrics['rms_cte_L'], rel=1e-9, abs=1e-12)
-    if not late:
-        assert rms == pytest.approx(rms_ref, rel=1e-9, abs=1e-12)
     if controller == 'pd':
         assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE_PD)
 

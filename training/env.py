@@ -264,6 +264,20 @@ class BatchedShipEnv:
 
     def reset_ship(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
         """New episode for ship i; ``goal_xy_L`` (2,) or a path (M, 2) fixes the waypoints."""
+        self._start_episode(i, goal_xy_L)
+        self._observe_rows(np.array([i]))
+
+    def reset_ships(self, rows: np.ndarray) -> None:
+        """New random episodes for ships ``rows``, drawn in that order (so each group's
+        generator is used as by ``reset_ship`` one ship at a time), observed in one batch."""
+        rows = np.asarray(rows, dtype=np.int64)
+        for i in rows:
+            self._start_episode(int(i))
+        if len(rows):
+            self._observe_rows(rows)
+
+    def _start_episode(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
+        """reset_ship without the observation."""
         c = self.cfg
         if goal_xy_L is None:
             g = i // self.group_size
@@ -279,7 +293,6 @@ class BatchedShipEnv:
         self.episode_return[i] = 0.0
         if self.bases[i] is not None:
             self.bases[i].reset(path, self.states[i])
-        self._observe_rows(np.array([i]))
 
     def _set_path(self, i: int, path: np.ndarray) -> None:
         self.paths[i] = path
@@ -305,8 +318,7 @@ class BatchedShipEnv:
         return err
 
     def reset(self) -> np.ndarray:
-        for i in range(self.n):
-            self.reset_ship(i)
+        self.reset_ships(np.arange(self.n))
         return self.obs.copy()
 
     # -- dynamics ----------------------------------------------------------------------------
@@ -399,8 +411,7 @@ class BatchedShipEnv:
                 "episode_return": self.episode_return.copy(), "episode_length": self.steps.copy(),
                 "rudder_command_rad": delta_c}
         if self.autoreset:
-            for i in np.flatnonzero(terminated | truncated):
-                self.reset_ship(int(i))
+            self.reset_ships(np.flatnonzero(terminated | truncated))
         return next_obs, reward.astype(np.float32), terminated, truncated, info
 
     # -- checkpoint --------------------------------------------------------------------------

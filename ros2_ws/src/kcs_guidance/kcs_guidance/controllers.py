@@ -22,7 +22,7 @@ from typing import Any, Dict, Optional, Protocol, runtime_checkable
 import numpy as np
 
 from kcs_guidance.ilos import ILOS, KAPPA, LOOKAHEAD_L, MAX_INTEGRAL_ANGLE_RAD
-from kcs_guidance.pd import KD, KP, PDHeadingController
+from kcs_guidance.pd import KD, KP, PDHeadingController, command_at_limit
 from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIUS_L,
                                     PathErrors, WaypointManager, course_over_ground_rad)
 from kcs_sim.constants import RUDDER_LIMIT_RAD
@@ -189,10 +189,18 @@ class PDILOSController:
         """True once the last waypoint is reached (this controller's switching rule)."""
         return self.guidance.finished
 
-    def act(self, state_nd: np.ndarray, dt_nd: float) -> float:
-        """Rudder command delta_c [rad] for the ship state (7,), held for ``dt_nd``."""
+    def act(self, state_nd: np.ndarray, dt_nd: float,
+            applied_command_rad: Optional[float] = None) -> float:
+        """Rudder command delta_c [rad] for the ship state (7,), held for ``dt_nd``.
+
+        The anti-windup asks whether the previous command sat at the limit: by default this
+        controller's own last answer; ``applied_command_rad`` [rad], where the caller knows
+        the command the ship actually got over the last step (a late or dropped answer),
+        is read instead, by the ILOS node's rule (``command_at_limit``)."""
         s = check_state_nd(state_nd)
-        out = self.guidance.update(s, dt_nd, previous_command_saturated=self.pd.saturated)
+        saturated = self.pd.saturated if applied_command_rad is None else \
+            command_at_limit(applied_command_rad, self.pd.rudder_limit_rad)
+        out = self.guidance.update(s, dt_nd, previous_command_saturated=saturated)
         self.status = out
         return self.pd.command(out.desired_heading_rad, float(s[PSI]), float(s[R]))
 

@@ -21,6 +21,7 @@ from rclpy.node import Node
 
 from kcs_guidance.controllers import CONTROL_PERIOD_ND, ILOSGuidance, PDILOSConfig
 from kcs_guidance.path_messages import receive_path
+from kcs_guidance.pd import command_at_limit
 from kcs_sim import constants as c
 from kcs_sim import messages as m
 from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
@@ -129,8 +130,8 @@ class ILOSNode(Node):
             self.get_logger().info(f'the simulator restarted (step {self._last_step} -> '
                                    f'{msg.step}): guidance starts the path over')
         first = self._last_step is None or msg.step < self._last_step
-        saturated = (not first) and abs(msg.rudder_command_rad) >= \
-            math.radians(self._p['rudder_limit_deg']) - 1e-12
+        saturated = (not first) and command_at_limit(
+            msg.rudder_command_rad, math.radians(self._p['rudder_limit_deg']))
         dt_nd = self._p['control_period_s'] / c.TIME_SCALE_S
         out = self.guidance.update(state, dt_nd, previous_command_saturated=saturated)
         self._last_step = msg.step

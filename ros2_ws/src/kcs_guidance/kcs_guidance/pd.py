@@ -17,6 +17,14 @@ from kcs_sim.constants import RUDDER_LIMIT_RAD
 
 KP = 2.5    #: paper Sec. 6.1 [rad rudder / rad heading error]
 KD = 4.0    #: paper Sec. 6.1 [rad rudder / (rad per L/U_des)]
+SATURATION_SLACK_RAD = 1e-12   #: a command this close to the limit counts as at the limit
+
+
+def command_at_limit(rudder_command_rad: float, rudder_limit_rad: float) -> bool:
+    """True when an applied rudder command [rad] sits at the limit [rad] (the anti-windup's
+    test on a command read back, e.g. from ``ShipState.rudder_command_rad``; the slack
+    absorbs the float round trip of a clipped command through a message)."""
+    return abs(rudder_command_rad) >= rudder_limit_rad - SATURATION_SLACK_RAD
 
 
 class PDHeadingController:
