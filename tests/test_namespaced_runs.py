@@ -249,8 +249,8 @@ TRACK_ATOL_L = 1e-9
 #: fails: a step that applied none of its own controller's recent answers).
 LAG_MAX = 5
 #: The RMS cross-track error the comparison reads from the bag must equal the in-process run
-#: with the same late steps (1e-9 relative; with no step late that run is the plain lockstep
-#: run). Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
+#: with the same late steps (1e-9 relative), and, with no step late, the plain lockstep run's
+#: (which checks the late-step model itself). Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
 #: any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
 #: step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th percentile
 #: 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy acts near
@@ -319,11 +319,8 @@ class _Scheduled:
         self.inner.reset(waypoints_L, state_nd)
 
     def act(self, state_nd, dt_nd: float) -> float:
-        if self.name == 'pd' and self.applied is not None:
-            answer = self.inner.act(state_nd, dt_nd, applied_command_rad=self.applied)
-        else:
-            answer = self.inner.act(state_nd, dt_nd)
-        self.answers.append(answer)
+        applied = {'applied_command_rad': self.applied} if self.name == 'pd' else {}
+        self.answers.append(self.inner.act(state_nd, dt_nd, **applied))
         k = len(self.answers) - 1
         j = self.schedule[k] if k < len(self.schedule) else k
         self.applied = 0.0 if j is None else self.answers[j]
@@ -365,6 +362,8 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
           f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
     assert run.completed and math.isfinite(rms)
     assert rms == pytest.approx(ref.metrics['rms_cte_L'], rel=1e-9, abs=1e-12)
+    if not late:          # the late-step model, with nothing late, is the plain controller
+        assert rms == pytest.approx(rms_ref, rel=1e-9, abs=1e-12)
     if controller == 'pd':
         assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE_PD)
 

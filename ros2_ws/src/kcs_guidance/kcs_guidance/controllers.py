@@ -193,13 +193,14 @@ class PDILOSController:
             applied_command_rad: Optional[float] = None) -> float:
         """Rudder command delta_c [rad] for the ship state (7,), held for ``dt_nd``.
 
-        The anti-windup asks whether the previous command sat at the limit: by default this
-        controller's own last answer; ``applied_command_rad`` [rad], where the caller knows
-        the command the ship actually got over the last step (a late or dropped answer),
-        is read instead, by the ILOS node's rule (``command_at_limit``)."""
+        The anti-windup asks whether the previous command sat at the limit
+        (``command_at_limit``, the ILOS node's rule): by default this controller's own last
+        answer; ``applied_command_rad`` [rad], where the caller knows the command the ship
+        actually got over the last step (a late or dropped answer), instead."""
         s = check_state_nd(state_nd)
-        saturated = self.pd.saturated if applied_command_rad is None else \
-            command_at_limit(applied_command_rad, self.pd.rudder_limit_rad)
+        previous = self.pd.last_command_rad if applied_command_rad is None \
+            else applied_command_rad
+        saturated = command_at_limit(previous, self.pd.rudder_limit_rad)
         out = self.guidance.update(s, dt_nd, previous_command_saturated=saturated)
         self.status = out
         return self.pd.command(out.desired_heading_rad, float(s[PSI]), float(s[R]))

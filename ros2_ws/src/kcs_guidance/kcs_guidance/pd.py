@@ -56,6 +56,6 @@ class PDHeadingController:
         lim = self.rudder_limit_rad
         delta_c = max(-lim, min(lim, raw))
         self.heading_error_rad = e
-        self.saturated = abs(raw) >= lim     # the command sits at the limit
+        self.saturated = command_at_limit(delta_c, lim)   # the anti-windup's one rule
         self.last_command_rad = delta_c
         return delta_c
