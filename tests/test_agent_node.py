@@ -20,7 +20,8 @@ def test_agent_graph_reaches_a_waypoint_and_equals_in_process(node_process, ros_
     from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
     sc = load_scenario('quadrant_1')
-    states = roskit.Collector(ros_node, ShipState, m.TOPIC_STATE, QOS_STREAM)
+    # With history: every state from 0, also when this reader's side of the match is late.
+    states = roskit.Collector(ros_node, ShipState, m.TOPIC_STATE, QOS_HISTORY)
     commands = roskit.Collector(ros_node, RudderCommand, m.TOPIC_RUDDER, QOS_STREAM)
     status = roskit.Collector(ros_node, GuidanceStatus, '/kcs/agent/status', QOS_HISTORY)
     procs = [node_process('kcs_guidance', 'path', params={'scenario': 'quadrant_1'}),

@@ -40,11 +40,13 @@ def test_pd_ilos_graph_completes_a_short_path_and_equals_in_process(node_process
     from kcs_guidance.runner import run_closed_loop
     from kcs_sim import constants as c
     from kcs_sim import messages as m
-    from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
+    from kcs_sim.node_utils import QOS_HISTORY
 
     scenario_file = tmp_path / 'short.yaml'
     scenario_file.write_text(SHORT_PATH)
-    states = roskit.Collector(ros_node, ShipState, m.TOPIC_STATE, QOS_STREAM)
+    # With history: a volatile reader may drop state 0 when its side of the DDS match
+    # completes after the simulator's side counted it (CI once).
+    states = roskit.Collector(ros_node, ShipState, m.TOPIC_STATE, QOS_HISTORY)
     guidance = roskit.Collector(ros_node, GuidanceStatus, m.TOPIC_GUIDANCE, QOS_HISTORY)
     sc, procs = _start_graph(node_process, scenario_file)
     done = roskit.wait_until(lambda: guidance.last is not None and guidance.last.finished, 60,

@@ -99,7 +99,9 @@ def test_two_namespaced_ships_in_one_graph_equal_their_in_process_runs(node_proc
     scenario_file = tmp_path / 'short.yaml'
     scenario_file.write_text(SHORT_PATH)
     bag = tmp_path / 'ship1_bag'
-    col = {ns: {'state': roskit.Collector(ros_node, ShipState, ns + m.TOPIC_STATE, QOS_STREAM),
+    # States with history, as the recorder takes them: every step from 0 (a volatile reader
+    # may drop state 0 when its side of the match completes late).
+    col = {ns: {'state': roskit.Collector(ros_node, ShipState, ns + m.TOPIC_STATE, QOS_HISTORY),
                 'rudder': roskit.Collector(ros_node, RudderCommand, ns + m.TOPIC_RUDDER,
                                            QOS_STREAM)}
            for ns in ('', '/ship1', '/ship2')}

@@ -114,16 +114,16 @@ def test_namespaced_runs_at_once_equal_their_in_process_runs(lockstep_runs):
         assert not any(t.startswith('/ship') for t in info.topic_types), info.topic_types
         n = summary['steps'] + 1                       # states 0..steps, none lost
         assert run.state.step.tolist() == list(range(n)), (name, len(run.state), n)
-        # Its own clock only: after the start (step 0, offered until every node listens),
-        # one Clock per step at the step's time, in order; another ship's clock (the same
-        # step times) would repeat times. /clock keeps no history, so the first ones may
-        # precede the recorder's /clock match (seen once: the first of 55 missing); from the
-        # first recorded on, none is missing.
+        # Its own clock only, and all of it: after the start (step 0, offered until every node
+        # listens), one Clock per step at the step's time, in order; another ship's clock (the
+        # same step times) would repeat times. /clock keeps its history as the state does, so
+        # a recorder whose /clock subscription matched steps late (CI once: 7 steps) still
+        # records the first ticks.
         clock_s = np.array([t for t in _clock_s(bag) if t > 0.0])
         own_s = run.state.time_s[1:]
-        first = int(np.argmin(np.abs(own_s - clock_s[0])))
-        assert first <= 2 and np.all(np.diff(clock_s) > 0), (name, first, clock_s[:5])
-        np.testing.assert_allclose(clock_s, own_s[first:], atol=1e-9)
+        assert len(clock_s) == len(own_s) and np.all(np.diff(clock_s) > 0), \
+            (name, len(clock_s), len(own_s), clock_s[:5])
+        np.testing.assert_allclose(clock_s, own_s, atol=1e-9)
         # The in-process run ends at the step the controller says finished (the graph's
         # simulator may take one more step before it hears it).
         ref = _in_process(scenario, controller)

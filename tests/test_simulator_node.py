@@ -225,7 +225,7 @@ def test_realtime_mode_applies_the_latest_command_at_the_speed_up(node_process, 
 def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, ros_node):
     from kcs_interfaces.msg import ShipState
     from kcs_sim.messages import TOPIC_STATE
-    from kcs_sim.node_utils import QOS_STREAM
+    from kcs_sim.node_utils import QOS_HISTORY
 
     ctrl = ScriptedController(ros_node, lambda k: 0.0)
     sim = node_process('kcs_sim', 'simulator', params={'wait_for_subscribers': 2})
@@ -235,9 +235,11 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     assert roskit.wait_until(lambda: ctrl.received >= 4, 30, executor=ros_node.executor_), \
         sim.output()
     assert all(s.step == 0 for s in ctrl.states)      # one listener of two: no step taken
-    late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_STREAM)
+    # The second listener takes the state with its history: the simulator counts its own side
+    # of the DDS match, and a volatile reader may drop what came before its side matched.
+    late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_HISTORY)
     assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
-    assert late.messages and late.messages[0].step == 0   # the late listener saw the start
+    assert late.messages and late.messages[0].step == 0   # the late listener got the start
 
 
 def test_at_path_end_is_validated_at_start():

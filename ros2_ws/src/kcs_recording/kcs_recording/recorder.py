@@ -71,8 +71,10 @@ KNOWN_TOPICS = {
 }
 LATCHED_TOPICS = (m.TOPIC_PATH, m.TOPIC_SEA_STATE)
 #: Published TRANSIENT_LOCAL with a deep history (kcs_sim.node_utils.QOS_HISTORY): subscribed
-#: the same way, so that a recorder matched a moment late still gets the whole run.
-HISTORY_TOPICS = (m.TOPIC_STATE, m.TOPIC_RUDDER, m.TOPIC_ODOM) + m.STATUS_TOPICS
+#: the same way, so that a recorder matched a moment late still gets the whole run. (DDS
+#: matches a writer and a reader separately: a volatile reader may drop what the writer sent
+#: between the two, so waiting for the writer's subscriber count is not enough.)
+HISTORY_TOPICS = (m.TOPIC_CLOCK, m.TOPIC_STATE, m.TOPIC_RUDDER, m.TOPIC_ODOM) + m.STATUS_TOPICS
 #: Stamped with simulation time from step 0 on: a stamp of 0 there is t = 0 (bag_io.LogClock).
 SIM_STAMPED_TOPICS = (m.TOPIC_CLOCK, m.TOPIC_STATE, m.TOPIC_RUDDER, m.TOPIC_ODOM) + m.STATUS_TOPICS
 DISCOVERY_PERIOD_S = 0.5

@@ -89,7 +89,7 @@ class ReplayNode(Node):
         self._synth_clock = None
         if p['publish_clock'] and not has_clock:
             self._synth_clock = self.create_publisher(msg_class(bag_io.CLOCK_TYPE),
-                                                      m.TOPIC_CLOCK, 10)
+                                                      m.TOPIC_CLOCK, QOS_HISTORY)
         if not self._pubs:
             raise StartupError(f'{self.info.path}: none of the recorded types can be published '
                                f'here ({sorted(set(self.info.topic_types.values()))})')

@@ -136,7 +136,10 @@ class SimulatorNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self.pub_clock = (self.create_publisher(Clock, m.TOPIC_CLOCK, 10)
+        # /clock keeps its history as the state does: a recorder whose /clock subscription
+        # matched a few steps into a lockstep run still gets the first ticks. Nodes under
+        # use_sim_time subscribe volatile (rclpy's time source) and get only new ones.
+        self.pub_clock = (self.create_publisher(Clock, m.TOPIC_CLOCK, QOS_HISTORY)
                           if p['publish_clock'] else None)
         self.pub_state = self.create_publisher(ShipState, m.relative(m.TOPIC_STATE),
                                                QOS_HISTORY)
