@@ -74,20 +74,24 @@ START = {'wait_for_subscribers': 1, 'start_delay_s': 30.0}
 
 
 class Listener:
-    """Keeps (monotonic receive time, message) for /kcs/state and /clock; the path latched."""
+    """Keeps (monotonic receive time, message) for /kcs/state and /clock; the path latched.
+
+    With history, as the recorder subscribes: the replay starts when its side of the DDS match
+    is complete, and a volatile reader whose own side completes later may drop the first."""
 
     def __init__(self, node):
         from rosgraph_msgs.msg import Clock
 
         from kcs_interfaces.msg import ShipState, WaypointPath
-        from kcs_sim.node_utils import QOS_LATCHED, QOS_STREAM
+        from kcs_sim.node_utils import QOS_HISTORY, QOS_LATCHED
 
         self.states, self.clocks, self.paths = [], [], []
         node.create_subscription(ShipState, '/kcs/state',
                                  lambda msg: self.states.append((time.monotonic(), msg)),
-                                 QOS_STREAM)
+                                 QOS_HISTORY)
         node.create_subscription(Clock, '/clock',
-                                 lambda msg: self.clocks.append((time.monotonic(), msg)), 10)
+                                 lambda msg: self.clocks.append((time.monotonic(), msg)),
+                                 QOS_HISTORY)
         node.create_subscription(WaypointPath, '/kcs/path', self.paths.append, QOS_LATCHED)
 
 
