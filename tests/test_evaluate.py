@@ -28,7 +28,10 @@ def test_random_paths_are_seeded_and_in_range():
 
 
 def test_evaluate_reports_every_case_and_the_success_rate():
-    out = evaluate(controllers=("pd", "ddpg"), episodes=20)
+    # Two test paths and one sea state (the default, every sea state on 20 test paths, took
+    # over 2 minutes of the suite and its figures are the README's command's, not a test's).
+    out = evaluate(controllers=("pd", "ddpg"), episodes=20, test_paths=2,
+                   sea_states=("bft6_c05",))
     assert len(out["cases"]) == 2 * len(CASES)
     keys = {"path", "wind", "controller", "completed", "rms_cte_L", "max_cte_L",
             "mean_abs_rudder_deg", "rudder_rate_rms_deg_s", "time_s"}
@@ -41,6 +44,20 @@ def test_evaluate_reports_every_case_and_the_success_rate():
     assert "ellipse_calm_ddpg_over_pd" in out["ratios"]
     pd_q = [c for c in out["cases"] if c["controller"] == "pd" and c["path"].startswith("q")]
     assert all(c["completed"] for c in pd_q)
+    tp = out["test_paths"]
+    assert tp["n_paths"] == 2 and set(tp["controllers"]) == {"pd", "ddpg"}
+    assert all(0 <= r["n_completed"] <= 2 for r in tp["controllers"].values())
+    sea = out["sea_states"]
+    assert sea["sea_states"] == ["bft6_c05"] and sea["n_test_paths"] == 2
+    for ctrl in ("pd", "ddpg"):
+        entry = sea["controllers"][ctrl]["bft6_c05"]
+        assert set(entry) == {"ellipse", "eight", "test_paths"}
+        assert entry["test_paths"]["n_paths"] == 2
+    # The sea pushes the ship: PD-ILOS follows the ellipse worse in Beaufort 6 with a current
+    # than in calm water (0.226 against 0.203 L when written).
+    calm_pd = next(c for c in out["cases"] if (c["path"], c["wind"], c["controller"])
+                   == ("ellipse", "calm", "pd"))
+    assert sea["controllers"]["pd"]["bft6_c05"]["ellipse"]["rms_cte_L"] > calm_pd["rms_cte_L"]
     _assert_fault_table_is_training_faults(out["faults"])
 
 
