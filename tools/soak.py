@@ -2,7 +2,8 @@
 
 For each run: its end reason (a stall is any run that did not finish), and the recording
 checked against the simulator's own step count (run.yaml `steps`, from the simulator's log):
-the bag must hold every state 0..steps exactly once as a distinct step, with no gap.
+the bag must hold every state 0..steps exactly once as a distinct step, with no gap, and a
+/clock tick at the time of every step after step 0.
 
     python3 tools/soak.py --runs 100 --out /tmp/soak [--minutes 15]
 
@@ -35,10 +36,26 @@ def check_run(bag: Path) -> dict:
     recorded = np.unique(run.state.step)
     expected = np.arange(steps + 1)
     missing = np.setdiff1d(expected, recorded)
+    # One /clock tick per step after step 0, at the step's time (ns, as published).
+    ticks_ns = set(_clock_ns(bag))
+    step_ns = np.round(run.state.time_s[run.state.step > 0] * 1e9).astype(np.int64)
+    lost_ticks = int(sum(1 for t in np.unique(step_ns) if int(t) not in ticks_ns
+                         and int(t) - 1 not in ticks_ns and int(t) + 1 not in ticks_ns))
     return {'end_reason': summary['end_reason'], 'steps': steps,
             'states_recorded': int(len(recorded)), 'state_messages': int(len(run.state.step)),
             'lost_states': int(len(missing)), 'first_lost': missing[:5].tolist(),
-            'wall_time_s': summary['wall_time_s']}
+            'lost_clock_ticks': lost_ticks, 'wall_time_s': summary['wall_time_s']}
+
+
+def _clock_ns(bag: Path) -> list:
+    """The /clock times of ``bag`` [ns]."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/clock']
+        return [m.clock.sec * 1_000_000_000 + m.clock.nanosec
+                for m in (reader.deserialize(raw, c.msgtype)
+                          for c, _, raw in reader.messages(connections=conns))]
 
 
 def main(argv=None) -> int:
@@ -68,12 +85,14 @@ def main(argv=None) -> int:
     stalls = sum(1 for r in results if r['end_reason'] != 'finished')
     lost = sum(r['lost_states'] or 0 for r in results)
     broken = sum(1 for r in results if r['lost_states'] is None)
+    lost_ticks = sum(r.get('lost_clock_ticks') or 0 for r in results)
     summary = {'runs': len(results), 'not_finished': stalls, 'lost_states': lost,
-               'unreadable': broken, 'minutes': (time.monotonic() - t0) / 60.0}
+               'lost_clock_ticks': lost_ticks, 'unreadable': broken,
+               'minutes': (time.monotonic() - t0) / 60.0}
     (args.out / 'soak.json').write_text(json.dumps({'summary': summary, 'runs': results},
                                                    indent=1))
     print('SUMMARY', json.dumps(summary), flush=True)
-    return 0 if stalls == 0 and lost == 0 and broken == 0 else 1
+    return 0 if stalls == 0 and lost == 0 and lost_ticks == 0 and broken == 0 else 1
 
 
 if __name__ == '__main__':
