@@ -78,15 +78,11 @@ def lockstep_runs(tmp_path_factory):
 
 def _clock_s(bag: Path) -> list:
     """The /clock times of ``bag`` in recorded order [s]."""
-    from rosbags.highlevel import AnyReader
+    from kcs_recording import bag_io
+    from kcs_sim import messages as m
 
-    out = []
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == '/clock']
-        for conn, _, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            out.append(msg.clock.sec + msg.clock.nanosec * 1e-9)
-    return out
+    return [bag_io.cdr_time_ns(data) * 1e-9
+            for _, _, _, data in bag_io.iter_raw(bag, [m.TOPIC_CLOCK])]
 
 
 def _in_process(scenario: str, controller: str):
@@ -250,8 +246,8 @@ TRACK_ATOL_L = 1e-9
 LAG_MAX = 5
 #: The RMS cross-track error the comparison reads from the bag must equal the in-process run
 #: with the same late steps (1e-9 relative), and, with no step late, the plain lockstep run's
-#: (which checks the late-step model itself). Against the lockstep run, with late steps, only PD-ILOS has a bound that holds on
-#: any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
+#: (which checks the late-step model itself). Against the lockstep run, with late steps, only
+#: PD-ILOS has a bound that holds on any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
 #: step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th percentile
 #: 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy acts near
 #: the rudder limit, so one late answer in a turn moves the whole rest of the track, and a few

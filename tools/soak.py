@@ -36,26 +36,16 @@ def check_run(bag: Path) -> dict:
     recorded = np.unique(run.state.step)
     expected = np.arange(steps + 1)
     missing = np.setdiff1d(expected, recorded)
-    # One /clock tick per step after step 0, at the step's time (ns, as published).
-    ticks_ns = set(_clock_ns(bag))
-    step_ns = np.round(run.state.time_s[run.state.step > 0] * 1e9).astype(np.int64)
-    lost_ticks = int(sum(1 for t in np.unique(step_ns) if int(t) not in ticks_ns
-                         and int(t) - 1 not in ticks_ns and int(t) + 1 not in ticks_ns))
+    # One /clock tick per step after step 0, at the step's time.
+    ticks_s = np.array([bag_io.cdr_time_ns(data) * 1e-9
+                        for _, _, _, data in bag_io.iter_raw(bag, ['/clock'])])
+    lost_ticks = int(sum(not np.any(np.abs(ticks_s - t) < 1e-6)
+                         for t in np.unique(run.state.time_s[run.state.step > 0])))
     return {'end_reason': summary['end_reason'], 'steps': steps,
             'states_recorded': int(len(recorded)), 'state_messages': int(len(run.state.step)),
             'lost_states': int(len(missing)), 'first_lost': missing[:5].tolist(),
             'lost_clock_ticks': lost_ticks, 'wall_time_s': summary['wall_time_s']}
 
-
-def _clock_ns(bag: Path) -> list:
-    """The /clock times of ``bag`` [ns]."""
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == '/clock']
-        return [m.clock.sec * 1_000_000_000 + m.clock.nanosec
-                for m in (reader.deserialize(raw, c.msgtype)
-                          for c, _, raw in reader.messages(connections=conns))]
 
 
 def main(argv=None) -> int:
