@@ -17,6 +17,11 @@ Prints ``{"ours_steps_per_s", "sb3_steps_per_s", "ratio", "full_run_estimate_s",
 only; the validation passes and the final plot of a real run add a little);
 ``full_run_estimate_cpu_s`` the same from this process's CPU time (one thread: the wall time
 on an otherwise idle core; on a shared machine the wall figure also holds the waits).
+``phases``: where that run's time went, scaled to the config's full run
+(``collect_full_run_s``: acting, stepping the ships and storing, alone, which no faster
+learner can bring ``full_run_estimate_s`` below; ``learn_full_run_s``: the gradient steps;
+``learn_share``; ``collect_ms_per_batched_step`` and ``gradient_step_ms``, one call of each
+inside the loop).
 ``ensemble``: ``--ensemble-k`` seeds (default 8) trained at once on stacked networks for
 ``--steps`` transitions each, against one seed alone over the same ``--steps``;
 ``ratio_vs_single`` = k x (per-seed env steps/s of the ensemble) / (env steps/s of one seed
@@ -27,7 +32,9 @@ order alternating so that a drift of the machine's load hits both alike); each p
 ratio, and the section reports the median ratio with the lowest and highest
 (``ratio_min``/``ratio_max``), the medians of both throughputs, the same ratio from CPU time
 (``ratio_vs_single_cpu``: this process's CPU seconds, which leave out the waits of a shared
-machine) and ``load_average`` (``os.getloadavg()`` before and after the section).
+machine), the same median ratio for each phase (``collect_ratio``, ``learn_ratio``: which of
+the two the ensemble is bound by) and ``load_average`` (``os.getloadavg()`` before and after
+the section).
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -45,6 +52,7 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -56,25 +64,65 @@ from training.env import ShipWaypointEnv
 from training.train import REPO_ROOT, Trainer
 
 
-def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> tuple[float, float]:
-    """Env steps per second and per seed of our trainer: the training loop (act, step, store,
-    update, log rows every log interval), no validation, no checkpoints, no final plot.
-    Returns (per wall second, per CPU second of this process)."""
+@dataclass
+class LoopTiming:
+    """One timed block of the training loop (:func:`bench_ours`): throughput and where the
+    wall time went. ``env_steps`` counts transitions per seed (as ``Trainer.env_steps``)."""
+
+    env_steps: int
+    wall_s: float
+    cpu_s: float
+    collect_s: float         # acting (actor forward + noise), the batched ship step, storing
+    learn_s: float           # the gradient steps owed (``Trainer.learn``)
+    gradient_steps: int
+
+    @property
+    def steps_per_s(self) -> float:
+        return self.env_steps / self.wall_s
+
+    @property
+    def steps_per_cpu_s(self) -> float:
+        return self.env_steps / self.cpu_s
+
+
+def bench_ours(cfg, steps: int, seeds: Optional[list[int]] = None) -> LoopTiming:
+    """Time our trainer's loop for ``steps`` transitions per seed: act, step, store, update, a
+    log row every log interval; no validation, no checkpoints, no final plot."""
     cfg.total_steps = steps
     cfg.validation.start_after_steps = 10 * steps + 1
     cfg.checkpoint_interval_steps = 0
     with tempfile.TemporaryDirectory() as d:
         tr = Trainer(cfg, Path(d), progress=False, seeds=seeds)
+        collect_s = learn_s = 0.0
         t0, c0 = time.perf_counter(), time.process_time()
         last_log = 0
         while tr.env_steps < steps:
+            t_a = time.perf_counter()
             tr.collect()
+            t_b = time.perf_counter()
             tr.learn()
+            t_c = time.perf_counter()
+            collect_s += t_b - t_a
+            learn_s += t_c - t_b
             if tr.env_steps - last_log >= cfg.log_interval_steps:
                 tr.log_rows(0.0, 1.0, 0, None)
                 last_log = tr.env_steps
-        return (tr.env_steps / (time.perf_counter() - t0),
-                tr.env_steps / (time.process_time() - c0))
+        return LoopTiming(tr.env_steps, time.perf_counter() - t0, time.process_time() - c0,
+                          collect_s, learn_s, tr.learner.gradient_steps_done)
+
+
+def phases(t: LoopTiming, full_steps: int, num_envs: int) -> dict:
+    """Where one block's loop time went, scaled to a run of ``full_steps`` transitions per
+    seed: ``collect_full_run_s`` is what acting, stepping the ``num_envs`` ships and storing
+    alone would take (a floor under ``full_run_estimate_s`` that no faster learner can go
+    below), ``learn_full_run_s`` the gradient steps; ``collect_ms_per_batched_step`` and
+    ``gradient_step_ms`` are one call of each inside the loop."""
+    scale = full_steps / t.env_steps
+    return {"collect_full_run_s": round(t.collect_s * scale, 1),
+            "learn_full_run_s": round(t.learn_s * scale, 1),
+            "learn_share": round(t.learn_s / (t.collect_s + t.learn_s), 3),
+            "collect_ms_per_batched_step": round(1e3 * t.collect_s * num_envs / t.env_steps, 3),
+            "gradient_step_ms": round(1e3 * t.learn_s / max(t.gradient_steps, 1), 3)}
 
 
 def _load() -> list[float]:
@@ -96,15 +144,21 @@ def bench_ensemble(config: str, steps: int, k: int, repeats: int) -> dict:
         for kind in ((1, k) if r % 2 == 0 else (k, 1)):
             res = bench_ours(load_config(config), steps, seeds=None if kind == 1 else seeds)
             (single if kind == 1 else ens).append(res)
-    ratios = [k * e[0] / s[0] for s, e in zip(single, ens)]
-    cpu_ratios = [k * e[1] / s[1] for s, e in zip(single, ens)]
-    per_seed = statistics.median(e[0] for e in ens)
+    pairs = list(zip(single, ens))
+    ratios = [k * e.steps_per_s / s.steps_per_s for s, e in pairs]
+    cpu_ratios = [k * e.steps_per_cpu_s / s.steps_per_cpu_s for s, e in pairs]
+    per_seed = statistics.median(e.steps_per_s for e in ens)
     return {"k": k, "steps_per_s_per_seed": round(per_seed, 1),
             "total_steps_per_s": round(k * per_seed, 1),
-            "single_steps_per_s": round(statistics.median(s[0] for s in single), 1),
+            "single_steps_per_s": round(statistics.median(s.steps_per_s for s in single), 1),
             "ratio_vs_single": round(statistics.median(ratios), 2),
             "ratio_min": round(min(ratios), 2), "ratio_max": round(max(ratios), 2),
             "ratio_vs_single_cpu": round(statistics.median(cpu_ratios), 2),
+            # the same ratio for each phase of the loop (equal transitions per seed)
+            "collect_ratio": round(statistics.median(
+                k * s.collect_s / e.collect_s for s, e in pairs), 2),
+            "learn_ratio": round(statistics.median(
+                k * s.learn_s / e.learn_s for s, e in pairs), 2),
             "repeats": repeats, "steps_per_block": steps,
             "load_average": {"before": load_before, "after": _load()}}
 
@@ -162,12 +216,14 @@ def main(argv: Optional[list[str]] = None) -> int:
               "(requirements/bench.lock)", file=sys.stderr)
         return 1
     load_start = _load()
-    ours, ours_cpu = bench_ours(load_config(args.config), args.steps)
+    timing = bench_ours(load_config(args.config), args.steps)
+    ours, ours_cpu = timing.steps_per_s, timing.steps_per_cpu_s
     d = cfg.ddpg
     sb3 = bench_sb3(cfg, args.steps, d.train_every_transitions, d.gradient_steps)
     out = {"ours_steps_per_s": round(ours, 1), "sb3_steps_per_s": round(sb3, 1),
            "ratio": round(ours / sb3, 2), "full_run_estimate_s": round(full / ours, 1),
            "full_run_estimate_cpu_s": round(full / ours_cpu, 1),
+           "phases": phases(timing, full, cfg.num_envs),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
            "config": str(args.config), "load_average_start": load_start}

@@ -1,0 +1,42 @@
+"""The training benchmark's own accounting (training/bench_train.py), without SB3: the timed
+loop runs the gradient steps the update reading owes, and its phase split adds up."""
+import pytest
+
+from training.bench_train import bench_ours, main, phases
+from training.config import load_config
+from training.train import REPO_ROOT
+
+
+def _tiny(**ddpg):
+    cfg = load_config(REPO_ROOT / "training/configs/ddpg_paper.yaml")
+    cfg.num_envs = 8
+    cfg.log_interval_steps = 160
+    cfg.ddpg.learning_starts = 64
+    for k, v in ddpg.items():
+        setattr(cfg.ddpg, k, v)
+    return cfg
+
+
+@pytest.mark.parametrize("every", [10, 5])
+def test_timed_loop_runs_the_owed_gradient_steps_and_its_phases_add_up(every):
+    t = bench_ours(_tiny(train_every_transitions=every), 480)
+    assert t.env_steps == 480
+    # one gradient step per `every` transitions once 64 are stored (from 56 on: the batch of
+    # 8 that fills the buffer to 64 already owes its share), as the trainer itself counts
+    assert abs(t.gradient_steps - (480 - 56) / every) <= 1, t.gradient_steps
+    assert 0 < t.collect_s and 0 < t.learn_s
+    assert t.collect_s + t.learn_s <= t.wall_s        # the rest: log rows, loop bookkeeping
+    p = phases(t, 1_280_000, 8)
+    scale = 1_280_000 / 480
+    assert p["collect_full_run_s"] == pytest.approx(t.collect_s * scale, abs=0.05)
+    assert p["learn_full_run_s"] == pytest.approx(t.learn_s * scale, abs=0.05)
+    assert p["learn_share"] == pytest.approx(t.learn_s / (t.collect_s + t.learn_s), abs=5e-4)
+    assert p["gradient_step_ms"] == pytest.approx(1e3 * t.learn_s / t.gradient_steps, abs=5e-4)
+    assert p["collect_ms_per_batched_step"] == pytest.approx(1e3 * t.collect_s / 60, abs=5e-4)
+
+
+@pytest.mark.parametrize("args", [["--steps", "0"], ["--ensemble-k", "-1"],
+                                  ["--ensemble-repeats", "0"]])
+def test_bad_arguments_exit_2_before_anything_runs(args, capsys):
+    assert main(args) == 2
+    assert "bench_train: need" in capsys.readouterr().err
