@@ -3,23 +3,14 @@ loop runs the gradient steps the update reading owes, and its phase split adds u
 import pytest
 
 from training.bench_train import bench_ours, main, phases
-from training.config import load_config
-from training.train import REPO_ROOT
-
-
-def _tiny(**ddpg):
-    cfg = load_config(REPO_ROOT / "training/configs/ddpg_paper.yaml")
-    cfg.num_envs = 8
-    cfg.log_interval_steps = 160
-    cfg.ddpg.learning_starts = 64
-    for k, v in ddpg.items():
-        setattr(cfg.ddpg, k, v)
-    return cfg
+from training_kit import tiny_config
 
 
 @pytest.mark.parametrize("every", [10, 5])
 def test_timed_loop_runs_the_owed_gradient_steps_and_its_phases_add_up(every):
-    t = bench_ours(_tiny(train_every_transitions=every), 480)
+    cfg = tiny_config()
+    cfg.ddpg.train_every_transitions = every
+    t = bench_ours(cfg, 480)
     assert t.env_steps == 480
     # one gradient step per `every` transitions once 64 are stored (from 56 on: the batch of
     # 8 that fills the buffer to 64 already owes its share), as the trainer itself counts

@@ -8,17 +8,11 @@ from training.config import ConfigError, config_from_dict, load_config
 from training.ddpg import DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer
 from training.train import REPO_ROOT, Trainer
 from kcs_drl_agent.policy import Actor, Critic
+from training_kit import tiny_config
 
 
 def _tiny(total=480, seed=0, **over):
-    cfg = load_config(REPO_ROOT / "training/configs/ddpg_paper.yaml")
-    cfg.seed = seed
-    cfg.total_steps = total
-    cfg.num_envs = 8
-    cfg.log_interval_steps = 160
-    cfg.checkpoint_interval_steps = 0
-    cfg.validation.start_after_steps = 10 ** 9
-    cfg.ddpg.learning_starts = 64
+    cfg = tiny_config(total=total, seed=seed)
     for k, v in over.items():
         setattr(cfg, k, v)
     return cfg

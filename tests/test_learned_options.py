@@ -172,15 +172,12 @@ def test_a_residual_run_saves_and_validates_a_residual_policy(tmp_path):
     correction alone as an absolute rudder."""
     from kcs_guidance.controllers import PDILOSConfig, PDILOSController
     from kcs_guidance.runner import run_closed_loop
-    from training.config import load_config
-    from training.train import REPO_ROOT, Trainer
+    from training.train import Trainer
+    from training_kit import tiny_config
 
-    cfg = load_config(REPO_ROOT / "training/configs/ddpg_residual.yaml")
-    cfg.total_steps, cfg.num_envs = 480, 8
-    cfg.log_interval_steps, cfg.checkpoint_interval_steps = 160, 0
+    cfg = tiny_config("ddpg_residual")
     cfg.validation.interval_steps = cfg.validation.start_after_steps = 480
     cfg.validation.n_paths, cfg.validation.n_episodes = 1, 2
-    cfg.ddpg.learning_starts = 64
     tr = Trainer(cfg, tmp_path / "run", progress=False)
     tr.run()
     ctrl = DDPGController.from_file(tmp_path / "run" / "policy_final", action_mode="residual")

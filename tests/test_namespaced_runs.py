@@ -244,16 +244,16 @@ TRACK_ATOL_L = 1e-9
 #: Answers more than this many steps old are not looked for (a run holding its rudder longer
 #: fails: a step that applied none of its own controller's recent answers).
 LAG_MAX = 5
-#: The RMS cross-track error the comparison reads from the bag must equal the in-process run
-#: with the same late steps (1e-9 relative), and, with no step late, the plain lockstep run's
-#: (which checks the late-step model itself). Against the lockstep run, with late steps, only
-#: PD-ILOS has a bound that holds on any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in process with one
-#: step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th percentile
-#: 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy acts near
-#: the rudder limit, so one late answer in a turn moves the whole rest of the track, and a few
-#: late steps add up (-17.0 % with 3 late steps at a real-time factor of 37, seen on a slower
-#: 2-core machine with one core busy). So: 2 % for PD-ILOS (as test_interactive.py); for DDPG
-#: the difference is printed, not bounded; what pins both runs down is the schedule check.
+#: The RMS cross-track error the comparison reads from the bag must equal the in-process run with
+#: the same late steps (1e-9 relative), and, with no step late, the plain lockstep run's (which
+#: checks the late-step model itself). Against the lockstep run, with late steps, only PD-ILOS has
+#: a bound that holds on any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in
+#: process with one step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th
+#: percentile 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy
+#: acts near the rudder limit, so one late answer in a turn moves the whole rest of the track, and
+#: a few late steps add up (-17.0 % with 3 late steps at a real-time factor of 37, seen on a slower
+#: 2-core machine with one core busy). So: 2 % for PD-ILOS (as test_interactive.py); for DDPG the
+#: difference is printed, not bounded; what pins both runs down is the schedule check.
 RMS_REL_TOLERANCE_PD = 0.02
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),

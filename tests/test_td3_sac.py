@@ -10,6 +10,7 @@ from training.ddpg import DDPGConfig
 from training.train import REPO_ROOT, Trainer
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import Critic, _mlp
+from training_kit import tiny_config
 
 
 def _batch(k=2, b=32, o=4, seed=2):
@@ -31,12 +32,7 @@ def _critic(lrn, params, j, k):
 
 
 def _tiny(alg, total=480, seed=0):
-    cfg = load_config(REPO_ROOT / f"training/configs/{alg}_paper.yaml")
-    cfg.seed, cfg.total_steps, cfg.num_envs = seed, total, 8
-    cfg.log_interval_steps, cfg.checkpoint_interval_steps = 160, 0
-    cfg.validation.start_after_steps = 10 ** 9
-    cfg.ddpg.learning_starts = 64
-    return cfg
+    return tiny_config(f"{alg}_paper", total, seed)
 
 
 def test_td3_defaults_are_the_papers():

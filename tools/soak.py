@@ -29,6 +29,7 @@ CASES = [('quadrant_1', 'pd'), ('quadrant_2', 'ddpg'), ('quadrant_3', 'pd'),
 def check_run(bag: Path) -> dict:
     """The run's summary plus the recording check (states in the bag vs simulator steps)."""
     from kcs_recording import bag_io
+    from kcs_sim import messages as m
 
     summary = yaml.safe_load((bag / 'run.yaml').read_text())
     steps = int(summary['steps'])
@@ -38,14 +39,13 @@ def check_run(bag: Path) -> dict:
     missing = np.setdiff1d(expected, recorded)
     # One /clock tick per step after step 0, at the step's time.
     ticks_s = np.array([bag_io.cdr_time_ns(data) * 1e-9
-                        for _, _, _, data in bag_io.iter_raw(bag, ['/clock'])])
+                        for _, _, _, data in bag_io.iter_raw(bag, [m.TOPIC_CLOCK])])
     lost_ticks = int(sum(not np.any(np.abs(ticks_s - t) < 1e-6)
                          for t in np.unique(run.state.time_s[run.state.step > 0])))
     return {'end_reason': summary['end_reason'], 'steps': steps,
             'states_recorded': int(len(recorded)), 'state_messages': int(len(run.state.step)),
             'lost_states': int(len(missing)), 'first_lost': missing[:5].tolist(),
             'lost_clock_ticks': lost_ticks, 'wall_time_s': summary['wall_time_s']}
-
 
 
 def main(argv=None) -> int:
