@@ -239,7 +239,11 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     # of the DDS match, and a volatile reader may drop what came before its side matched.
     late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_HISTORY)
     assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
-    assert late.messages and late.messages[0].step == 0   # the late listener got the start
+    # The simulator's side of the match (its count of 2) may complete before ours: on a busy
+    # machine the history can reach this reader after the controller has seen step 5.
+    assert roskit.wait_until(lambda: len(late.messages) > 0, 30,
+                             executor=ros_node.executor_), sim.output()
+    assert late.messages[0].step == 0   # the late listener got the start
 
 
 def test_at_path_end_is_validated_at_start():
