@@ -93,6 +93,10 @@ def _is_loopback(hex_addr: str) -> bool:
                   "0000000000000000FFFF00000100007F")          # ::ffff:127.0.0.1
 
 
+# The suite's 300 s per test is less than this test's own deadlines (first run 400 s, its
+# interrupt 180 s, the resumed run 300 s), which name what was slow with the sweep's stderr.
+# It takes about 1 min quiet and with one core busy; with both cores busy, 6.5 min.
+@pytest.mark.timeout(900)
 def test_sweep_on_embedded_ray_resumes_and_reports_failures(tmp_path):
     tiny = ", ".join(f"{k}: {v}" for k, v in _TINY.items())
     p = _write(tmp_path, f"""name: t
@@ -128,7 +132,7 @@ configs:
             os.killpg(first.pid, signal.SIGKILL)
     assert sockets and all(_is_loopback(a) for a in sockets), sockets
     assert "paper_s0" in done_before and not (out / "trials" / "locks_s0").exists()
-    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
+    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
     assert second.returncode == 1, second.stderr[-3000:]    # the 'locks' trials failed
     res = json.loads((out / "sweep.json").read_text())
     rows = {(r["config"], r["seed"]): r for r in res["seeds"]}
