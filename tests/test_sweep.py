@@ -94,9 +94,11 @@ def _is_loopback(hex_addr: str) -> bool:
 
 
 # The suite's 300 s per test is less than this test's own deadlines (first run 400 s, its
-# interrupt 180 s, the resumed run 300 s), which name what was slow with the sweep's stderr.
-# It takes about 1 min quiet and with one core busy; with both cores busy, 6.5 min.
-@pytest.mark.timeout(900)
+# interrupt 180 s, the resumed run 600 s), which name what was slow with the sweep's stderr.
+# It takes about 1 min quiet and with one core busy, but 6-10 min with both cores busy:
+# embedded Ray slows far more than its share of the cores (a tiny 4-trial sweep: 31 s quiet,
+# 386 s with both busy).
+@pytest.mark.timeout(1200)
 def test_sweep_on_embedded_ray_resumes_and_reports_failures(tmp_path):
     tiny = ", ".join(f"{k}: {v}" for k, v in _TINY.items())
     p = _write(tmp_path, f"""name: t
@@ -132,7 +134,7 @@ configs:
             os.killpg(first.pid, signal.SIGKILL)
     assert sockets and all(_is_loopback(a) for a in sockets), sockets
     assert "paper_s0" in done_before and not (out / "trials" / "locks_s0").exists()
-    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
+    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
     assert second.returncode == 1, second.stderr[-3000:]    # the 'locks' trials failed
     res = json.loads((out / "sweep.json").read_text())
     rows = {(r["config"], r["seed"]): r for r in res["seeds"]}
