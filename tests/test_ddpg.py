@@ -6,7 +6,7 @@ import torch
 
 from training.config import ConfigError, config_from_dict, load_config
 from training.ddpg import DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer
-from training.train import REPO_ROOT, Trainer
+from training.train import Trainer
 from kcs_drl_agent.policy import Actor, Critic
 from training_kit import tiny_config
 

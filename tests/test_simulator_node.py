@@ -241,8 +241,8 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
     # The simulator's side of the match (its count of 2) may complete before ours: on a busy
     # machine the history can reach this reader after the controller has seen step 5.
-    assert roskit.wait_until(lambda: len(late.messages) > 0, 30,
-                             executor=ros_node.executor_), sim.output()
+    assert roskit.wait_until(lambda: len(late) > 0, 30, executor=ros_node.executor_), \
+        sim.output()
     assert late.messages[0].step == 0   # the late listener got the start
 
 
