@@ -2,7 +2,7 @@
 loop runs the gradient steps the update reading owes, and its phase split adds up."""
 import pytest
 
-from training.bench_train import bench_ours, main, phases
+from training.bench_train import bench_ensemble, bench_ours, main, phases
 from training_kit import tiny_config
 
 
@@ -24,6 +24,21 @@ def test_timed_loop_runs_the_owed_gradient_steps_and_its_phases_add_up(every):
     assert p["learn_share"] == pytest.approx(t.learn_s / (t.collect_s + t.learn_s), abs=5e-4)
     assert p["gradient_step_ms"] == pytest.approx(1e3 * t.learn_s / t.gradient_steps, abs=5e-4)
     assert p["collect_ms_per_batched_step"] == pytest.approx(1e3 * t.collect_s / 60, abs=5e-4)
+
+
+def test_ensemble_section_reports_every_pair_in_time_order_and_their_median():
+    k, repeats = 2, 3
+    out = bench_ensemble(tiny_config, 160, k, repeats)
+    pairs = out["pairs"]
+    assert len(pairs) == repeats == out["repeats"]
+    ends = [p["end_s"] for p in pairs]
+    assert ends == sorted(ends) and ends[0] > 0
+    for p in pairs:      # each pair's ratio: k seeds per unit of time against one seed
+        assert p["ratio"] == pytest.approx(
+            k * p["steps_per_s_per_seed"] / p["single_steps_per_s"], rel=0.01, abs=0.01)
+    ratios = sorted(p["ratio"] for p in pairs)
+    assert out["ratio_min"] == ratios[0] and out["ratio_max"] == ratios[-1]
+    assert out["ratio_vs_single"] == pytest.approx(ratios[1], abs=0.011)   # the median of 3
 
 
 @pytest.mark.parametrize("args", [["--steps", "0"], ["--ensemble-k", "-1"],

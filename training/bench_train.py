@@ -33,8 +33,9 @@ ratio, and the section reports the median ratio with the lowest and highest
 (``ratio_min``/``ratio_max``), the medians of both throughputs, the same ratio from CPU time
 (``ratio_vs_single_cpu``: this process's CPU seconds, which leave out the waits of a shared
 machine), the same median ratio for each phase (``collect_ratio``, ``learn_ratio``: which of
-the two the ensemble is bound by) and ``load_average`` (``os.getloadavg()`` before and after
-the section).
+the two the ensemble is bound by), ``load_average`` (``os.getloadavg()`` before and after
+the section) and ``pairs``: each pair's two throughputs and ratio, in time order, with the
+seconds from the section's start to the pair's end (``end_s``).
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -54,12 +55,12 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 import torch
 
-from training.config import ConfigError, load_config
+from training.config import ConfigError, TrainConfig, load_config
 from training.env import ShipWaypointEnv
 from training.train import REPO_ROOT, Trainer
 
@@ -130,20 +131,24 @@ def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def bench_ensemble(config: str, steps: int, k: int, repeats: int) -> dict:
+def bench_ensemble(make_cfg: Callable[[], TrainConfig], steps: int, k: int, repeats: int
+                   ) -> dict:
     """The ``ensemble`` section: k seeds at once against one seed alone, ``repeats`` pairs of
     blocks of ``steps`` transitions per seed (the order within a pair alternating), after an
-    untimed warm-up of each kind; median and range of the per-pair ratios (module docstring)."""
+    untimed warm-up of each kind; median and range of the per-pair ratios (module docstring).
+    ``make_cfg`` gives a fresh config for each block (``bench_ours`` edits the one it gets)."""
     seeds = list(range(k))
     warm = min(steps, 4_000)
-    bench_ours(load_config(config), warm)              # compiled kernels, allocator, caches
-    bench_ours(load_config(config), warm, seeds=seeds)
+    bench_ours(make_cfg(), warm)                 # compiled kernels, allocator, caches
+    bench_ours(make_cfg(), warm, seeds=seeds)
     load_before = _load()
-    single, ens = [], []
+    t0 = time.perf_counter()
+    single, ens, ends = [], [], []
     for r in range(repeats):
         for kind in ((1, k) if r % 2 == 0 else (k, 1)):
-            res = bench_ours(load_config(config), steps, seeds=None if kind == 1 else seeds)
+            res = bench_ours(make_cfg(), steps, seeds=None if kind == 1 else seeds)
             (single if kind == 1 else ens).append(res)
+        ends.append(time.perf_counter() - t0)
     pairs = list(zip(single, ens))
     ratios = [k * e.steps_per_s / s.steps_per_s for s, e in pairs]
     cpu_ratios = [k * e.steps_per_cpu_s / s.steps_per_cpu_s for s, e in pairs]
@@ -160,7 +165,12 @@ def bench_ensemble(config: str, steps: int, k: int, repeats: int) -> dict:
             "learn_ratio": round(statistics.median(
                 k * s.learn_s / e.learn_s for s, e in pairs), 2),
             "repeats": repeats, "steps_per_block": steps,
-            "load_average": {"before": load_before, "after": _load()}}
+            "load_average": {"before": load_before, "after": _load()},
+            # every pair in time order: on a shared virtual machine the host's state moves
+            # both throughputs, and not alike (training/README.md, "The host's state")
+            "pairs": [{"end_s": round(t, 1), "single_steps_per_s": round(s.steps_per_s),
+                       "steps_per_s_per_seed": round(e.steps_per_s), "ratio": round(q, 2)}
+                      for t, (s, e), q in zip(ends, pairs, ratios)]}
 
 
 def bench_sb3(cfg, steps: int, train_freq: int, gradient_steps: int) -> float:
@@ -228,8 +238,8 @@ def main(argv: Optional[list[str]] = None) -> int:
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
            "config": str(args.config), "load_average_start": load_start}
     if args.ensemble_k > 0:
-        out["ensemble"] = bench_ensemble(args.config, args.steps, args.ensemble_k,
-                                         args.ensemble_repeats)
+        out["ensemble"] = bench_ensemble(lambda: load_config(args.config), args.steps,
+                                         args.ensemble_k, args.ensemble_repeats)
     if args.sb3_stock:
         stock = bench_sb3(cfg, args.steps, 1, 1)
         out["sb3_stock_steps_per_s"] = round(stock, 1)
