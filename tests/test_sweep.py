@@ -53,13 +53,18 @@ def test_grid_times_configs_times_seeds():
     assert sw.trials[0].config["env"]["cross_track_penalty"] == 1.0
 
 
-def _listening_sockets_of_tree(root_pid: int) -> list[str]:
-    """Local addresses of the TCP sockets listening in the process tree of root_pid."""
+def _stat_fields(pid: int) -> list[str]:
+    """/proc/<pid>/stat after the command name: [state, ppid, ...] (field 3 of proc(5) on)."""
+    return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+
+
+def _process_tree(root_pid: int) -> set[int]:
+    """root_pid and every process below it, now."""
     parent = {}
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
             try:
-                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                parent[int(d.name)] = int(_stat_fields(int(d.name))[1])
             except (OSError, IndexError, ValueError):
                 pass
     tree, grew = {root_pid}, True
@@ -67,6 +72,24 @@ def _listening_sockets_of_tree(root_pid: int) -> list[str]:
         new = {p for p, pp in parent.items() if pp in tree} - tree
         tree |= new
         grew = bool(new)
+    return tree
+
+
+def _ray_worker_niceness(tree: set[int]) -> dict[int, int]:
+    """pid -> niceness of the Ray workers (command line ``ray::...``) in the tree."""
+    out = {}
+    for pid in tree:
+        try:
+            cmd = (Path("/proc") / str(pid) / "cmdline").read_bytes()
+            if cmd.startswith(b"ray::"):
+                out[pid] = int(_stat_fields(pid)[16])         # field 19: nice
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
+def _listening_sockets_of_tree(tree: set[int]) -> list[str]:
+    """Local addresses of the TCP sockets listening in the processes of tree."""
     inodes = set()
     for pid in tree:
         try:
@@ -95,9 +118,8 @@ def _is_loopback(hex_addr: str) -> bool:
 
 # The suite's 300 s per test is less than this test's own deadlines (first run 400 s, its
 # interrupt 180 s, the resumed run 600 s), which name what was slow with the sweep's stderr.
-# It takes about 1 min quiet and with one core busy, but 6-10 min with both cores busy:
-# embedded Ray slows far more than its share of the cores (a tiny 4-trial sweep: 31 s quiet,
-# 386 s with both busy).
+# It takes about 1 min quiet, with one core busy and (its trials at niceness 0) with both
+# cores busy; with Ray's default nice 15 for the trials, both cores busy took 6-7 min.
 @pytest.mark.timeout(1200)
 def test_sweep_on_embedded_ray_resumes_and_reports_failures(tmp_path):
     tiny = ", ".join(f"{k}: {v}" for k, v in _TINY.items())
@@ -117,14 +139,17 @@ configs:
     cmd = [sys.executable, "-m", "training.sweep", str(p), "--out", str(out), "--num-cpus", "2"]
     first = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True, start_new_session=True)
-    sockets = []
+    sockets, workers = [], {}
     try:
+        own_niceness = int(_stat_fields(first.pid)[16])
         deadline = time.monotonic() + 400
         while not (out / "trials" / "slow_s0" / "log.csv").exists():
             assert first.poll() is None and time.monotonic() < deadline, first.stderr.read()
-            sockets += _listening_sockets_of_tree(first.pid)
+            tree = _process_tree(first.pid)
+            sockets += _listening_sockets_of_tree(tree)
+            workers.update(_ray_worker_niceness(tree))
             time.sleep(0.5)
-        sockets += _listening_sockets_of_tree(first.pid)
+        sockets += _listening_sockets_of_tree(_process_tree(first.pid))
         done_before = {d.name: (d / "summary.json").stat().st_mtime_ns
                        for d in (out / "trials").iterdir() if (d / "summary.json").exists()}
         first.send_signal(signal.SIGINT)                 # interrupt the sweep mid-way
@@ -133,6 +158,8 @@ configs:
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
     assert sockets and all(_is_loopback(a) for a in sockets), sockets
+    # the trials run at the sweep command's own priority, not Ray's nice 15 (training/sweep.py)
+    assert workers and set(workers.values()) == {own_niceness}, (own_niceness, workers)
     assert "paper_s0" in done_before and not (out / "trials" / "locks_s0").exists()
     second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
     assert second.returncode == 1, second.stderr[-3000:]    # the 'locks' trials failed
