@@ -11,6 +11,7 @@ Used by every node and graph test of the project:
 """
 from __future__ import annotations
 
+import subprocess
 import time
 from pathlib import Path
 from typing import Callable
@@ -19,6 +20,18 @@ from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_comman
                                stop_all)
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def ros2(*args: str, timeout_s: float = 60.0, tries: int = 5) -> subprocess.CompletedProcess:
+    """``ros2 ARGS``, asked again (up to ``tries`` times) while it answers 'Node not found': a
+    fresh CLI process may not have discovered a running node yet on a loaded machine, and
+    gives up after its search time as ros2cli does (tools/ros2_introspect.py NODE_SEARCH_S)."""
+    for _ in range(tries):
+        res = subprocess.run([ros2_command(), *args], capture_output=True, text=True,
+                             timeout=timeout_s)
+        if 'Node not found' not in res.stderr:
+            break
+    return res
 
 # A short two-leg scenario (about 14 L of path) that the node and graph tests sail.
 SHORT_PATH_YAML = """\

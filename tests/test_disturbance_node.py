@@ -3,7 +3,6 @@ in-process runner in lockstep with wind, gusts and current on; bad seas refused 
 from __future__ import annotations
 
 import math
-import subprocess
 
 import numpy as np
 import pytest
@@ -108,14 +107,8 @@ def test_bad_start_parameters_exit_2_naming_the_field(node_process, params, fiel
 
 
 def _param_set(name: str, value: str):
-    """`ros2 param set /disturbance NAME VALUE`; a front-end that has not discovered the node
-    yet (a fresh DDS participant on a loaded machine) is asked again, up to five times."""
-    for _ in range(5):
-        res = subprocess.run([roskit.ros2_command(), 'param', 'set', '/disturbance', name,
-                              value], capture_output=True, text=True, timeout=60)
-        if 'Node not found' not in res.stderr:
-            break
-    return res
+    """`ros2 param set /disturbance NAME VALUE` (asked again while 'Node not found')."""
+    return roskit.ros2('param', 'set', '/disturbance', name, value)
 
 
 def test_run_time_changes_are_validated_and_applied(node_process, ros_node):

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -85,14 +84,8 @@ def test_interface_fields_document_units_and_frames():
 
 
 def _ros2(*args, timeout=60, tries=1):
-    """``ros2 ARGS``; with ``tries`` > 1 asked again while it answers 'Node not found' (a new
-    process may not have discovered the node yet on a loaded machine)."""
-    for _ in range(tries):
-        res = subprocess.run([roskit.ros2_command(), *args], capture_output=True, text=True,
-                             timeout=timeout)
-        if 'Node not found' not in res.stderr:
-            break
-    return res
+    """``ros2 ARGS``; with ``tries`` > 1 asked again while it answers 'Node not found'."""
+    return roskit.ros2(*args, timeout_s=timeout, tries=tries)
 
 
 def test_ros2_run_unknown_package_fails_like_the_real_command():

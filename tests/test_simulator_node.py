@@ -118,8 +118,7 @@ def test_runtime_controller_swap(node_process, ros_node):
     assert ctrl.wait_steps(ros_node.executor_, 3), sim.output()
     assert ctrl.states[3].controller == 'pd'
     assert math.degrees(ctrl.states[3].rudder_command_rad) == pytest.approx(10.0)
-    res = subprocess.run([roskit.ros2_command(), 'param', 'set', '/simulator', 'controller',
-                          'ddpg'], capture_output=True, text=True, timeout=60)
+    res = roskit.ros2('param', 'set', '/simulator', 'controller', 'ddpg')
     assert res.returncode == 0, res.stderr
     n = len(ctrl.states)
     assert ctrl.wait_steps(ros_node.executor_, ctrl.states[-1].step + 5), sim.output()
