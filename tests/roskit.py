@@ -8,6 +8,7 @@ Used by every node and graph test of the project:
 - `wait_until(predicate, timeout_s, spin=node)`: spins an rclpy node (or just polls) until the
   condition holds; never a bare sleep.
 - `Collector`: a subscription that keeps the messages it received.
+- `ros2(*args)`: the `ros2` command, asked again while it answers 'Node not found'.
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ def ros2(*args: str, timeout_s: float = 60.0, tries: int = 5) -> subprocess.Comp
         if 'Node not found' not in res.stderr:
             break
     return res
+
 
 # A short two-leg scenario (about 14 L of path) that the node and graph tests sail.
 SHORT_PATH_YAML = """\

@@ -33,7 +33,7 @@ with its reason; the other trials go on. Results: ``<out>/sweep.json``, ``<out>/
 
 Ray: by default an embedded local Ray (``ray.init`` with this machine's cores, no dashboard,
 every service on 127.0.0.1, usage statistics off, trials at the priority of the command that
-started them: niceness 0, not Ray's default of 15, unless ``RAY_worker_niceness`` is set). On a
+started them: ``RAY_worker_niceness=0`` unless it is set, not Ray's default, which adds 15). On a
 cluster: ``ray start --head
 --node-ip-address=<head ip>`` on the head, ``ray start --address=<head ip>:6379`` on each
 worker, then ``python -m training.sweep FILE --address <head ip>:6379 --out
@@ -243,12 +243,13 @@ def _loopback_env() -> None:
     (tests/test_sweep.py checks the listening sockets: if a Ray release drops the switch, the
     test fails rather than the sweep silently listening on the network).
 
-    Ray starts its workers, which run the trials, at niceness 15 (``worker_niceness``), so
-    that its own services stay responsive beside them. On a machine whose cores are all busy
-    that starves the trials: a nice-15 process gets about 1/30 of a core against a nice-0 one
-    (the kernel's weights 36 and 1024), and a tiny 4-trial sweep took 386 s with both cores
-    busy against 31 s quiet. Here the trials are the job, so they run at niceness 0 like
-    ``python -m training.train``; a ``RAY_worker_niceness`` already set wins.
+    Ray raises the niceness of its workers, which run the trials, by 15 (``worker_niceness``,
+    an increment: ``nice(15)``), so that its own services stay responsive beside them. On a
+    machine whose cores are all busy that starves the trials: a nice-15 process gets about
+    1/30 of a core against a nice-0 one (the kernel's weights 36 and 1024), and a tiny 4-trial
+    sweep took 386 s with both cores busy against 31 s quiet. Here the trials are the job, so
+    they keep the sweep command's own niceness, as ``python -m training.train`` would; a
+    ``RAY_worker_niceness`` already set wins.
     """
     if "ray" in sys.modules:
         raise RuntimeError("ray was imported before the sweep set its environment")
