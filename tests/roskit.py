@@ -9,6 +9,8 @@ Used by every node and graph test of the project:
   condition holds; never a bare sleep.
 - `Collector`: a subscription that keeps the messages it received.
 - `ros2(*args)`: the `ros2` command, asked again while it answers 'Node not found'.
+- `graph_view(node, topics)`: what the test's own node sees of the graph, for a failure's
+  message (which nodes, how many publishers and subscribers on each topic).
 """
 from __future__ import annotations
 
@@ -80,6 +82,19 @@ class Collector:
     @property
     def last(self):
         return self.messages[-1] if self.messages else None
+
+
+def graph_view(node, topics) -> str:
+    """The graph as ``node`` sees it: node names, and publishers/subscribers per topic.
+
+    For the message of a failed wait: a wait that times out because two processes never
+    matched reads differently from one where a process is missing from the graph.
+    """
+    names = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in
+                   node.get_node_names_and_namespaces())
+    counts = ', '.join(f'{t}: {node.count_publishers(t)} pub / {node.count_subscribers(t)} sub'
+                       for t in topics)
+    return f'graph seen by {node.get_name()}: nodes {names}; {counts}'
 
 
 def states_until(states, last_step: int) -> list:

@@ -63,7 +63,7 @@ def test_node_core_and_runner_give_the_same_trajectory_in_a_rough_sea(node_proce
     dist = node_process('kcs_sim', 'disturbance', params=dict(SEA_PARAMS, use_sim_time=True))
     n = 120
     assert ctrl.wait_steps(ros_node.executor_, n, 240.0), \
-        (ctrl.received, sim.output() + dist.output())
+        ctrl.report() + sim.output() + dist.output()
     seq = ctrl.states[:n + 1]
     assert [s.step for s in seq] == list(range(n + 1))
     # the core, stepped directly with the same sea
@@ -149,7 +149,7 @@ def test_simulator_refuses_a_bad_sea_state_message_and_keeps_going(node_process,
     msg.current_speed_mps = float('nan')
     pub.publish(msg)
     sim = node_process('kcs_sim', 'simulator', params={'command_timeout_s': 60.0})
-    assert ctrl.wait_steps(ros_node.executor_, 20), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 20), ctrl.report() + sim.output()
     assert roskit.wait_until(lambda: 'rejected sea state' in sim.output(), 30)
     assert 'current.speed_mps' in sim.output()
     assert all(s.current_speed_mps == 0.0 and math.isfinite(s.x_north_m)

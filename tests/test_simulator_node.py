@@ -20,6 +20,7 @@ class ScriptedController:
         from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
         self.RudderCommand = RudderCommand
+        self.node = node
         self.rudder_of = rudder_of
         self.sources = sources
         self.answer_until = answer_until
@@ -45,6 +46,15 @@ class ScriptedController:
         return roskit.wait_until(lambda: len(self.states) > n and self.states[-1].step >= n,
                                  timeout_s, executor=executor)
 
+    def report(self) -> str:
+        """What this controller saw and what its node sees of the graph (a failure's message)."""
+        from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE, TOPIC_WIND
+
+        last = self.states[-1].step if self.states else None
+        return (f'controller: {len(self.states)} states (last step {last}), {self.received} '
+                f'messages with re-offers; '
+                + roskit.graph_view(self.node, (TOPIC_STATE, TOPIC_RUDDER, TOPIC_WIND)) + '\n')
+
 
 def _no_nan(states):
     for s in states:
@@ -62,7 +72,7 @@ def test_lockstep_equals_the_core_integrated_directly(node_process, ros_node):
     sim = node_process('kcs_sim', 'simulator', params={'initial_heading_rad': 0.3,
                                                        'command_timeout_s': 60.0})
     n = 80
-    assert ctrl.wait_steps(ros_node.executor_, n), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, n), ctrl.report() + sim.output()
     s = initial_state(psi_rad=0.3)
     for msg in ctrl.states[: n + 1]:
         got = state_nd_from_msg(msg)
@@ -84,7 +94,7 @@ def test_nan_command_is_rejected_counted_and_never_published(node_process, ros_n
     # Step 2 and 3 get NaN: rejected, then (after the short timeout) the last command is held.
     ctrl = ScriptedController(ros_node, rudder)
     sim = node_process('kcs_sim', 'simulator', params={'command_timeout_s': 1.0})
-    assert ctrl.wait_steps(ros_node.executor_, 8), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 8), ctrl.report() + sim.output()
     last = ctrl.states[-1]
     assert last.rejected_commands == 2
     assert last.command_timeouts >= 2      # the two NaN steps (a loaded machine may add more)
@@ -101,7 +111,7 @@ def test_silent_controller_trips_the_timeout(node_process, ros_node, policy, exp
     ctrl = ScriptedController(ros_node, lambda k: math.radians(10.0), answer_until=3)
     sim = node_process('kcs_sim', 'simulator',
                        params={'command_timeout_s': 0.2, 'on_timeout': policy})
-    assert ctrl.wait_steps(ros_node.executor_, 6), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 6), ctrl.report() + sim.output()
     after = ctrl.states[5]
     assert after.command_timeouts >= 2
     assert after.controller == policy
@@ -115,13 +125,14 @@ def test_runtime_controller_swap(node_process, ros_node):
     # A long timeout: a loaded machine must not turn a slow answer into a counted miss here.
     sim = node_process('kcs_sim', 'simulator', params={'controller': 'pd',
                                                        'command_timeout_s': 60.0})
-    assert ctrl.wait_steps(ros_node.executor_, 3), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 3), ctrl.report() + sim.output()
     assert ctrl.states[3].controller == 'pd'
     assert math.degrees(ctrl.states[3].rudder_command_rad) == pytest.approx(10.0)
     res = roskit.ros2('param', 'set', '/simulator', 'controller', 'ddpg')
     assert res.returncode == 0, res.stderr
     n = len(ctrl.states)
-    assert ctrl.wait_steps(ros_node.executor_, ctrl.states[-1].step + 5), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, ctrl.states[-1].step + 5), \
+        ctrl.report() + sim.output()
     tail = ctrl.states[n + 2:]
     assert tail and all(s.controller == 'ddpg' for s in tail)
     assert math.degrees(tail[-1].rudder_command_rad) == pytest.approx(-20.0)
@@ -133,7 +144,7 @@ def test_reset_service_restarts_the_run(node_process, ros_node):
 
     ctrl = ScriptedController(ros_node, lambda k: 0.0)
     sim = node_process('kcs_sim', 'simulator')
-    assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 5), ctrl.report() + sim.output()
     client = ros_node.create_client(Reset, '/simulator/reset')
     assert client.wait_for_service(timeout_sec=10.0)
     future = client.call_async(Reset.Request(x_north_m=1000.0, y_east_m=-500.0,
@@ -151,13 +162,26 @@ def test_odometry_is_enu(node_process, ros_node):
     from kcs_sim.node_utils import QOS_STREAM
 
     odom = roskit.Collector(ros_node, Odometry, TOPIC_ODOM, QOS_STREAM)
-    ScriptedController(ros_node, lambda k: 0.0)
+    ctrl = ScriptedController(ros_node, lambda k: 0.0)
     # Heading east (psi = pi/2 in NED) from the origin: ENU x grows, yaw_enu = 0.
     sim = node_process('kcs_sim', 'simulator', params={'initial_heading_rad': math.pi / 2})
-    assert roskit.wait_until(lambda: len(odom) > 5, 30, executor=ros_node.executor_), \
-        sim.output()
-    last = odom.last
+    # Compare the odometry of step 5 with its ShipState (same stamp), not "the sixth odometry
+    # message": while the controller's side of the match is late, the simulator re-offers
+    # step 0 (and its odometry) every 0.5 s, so a count of messages says nothing of steps.
+    assert ctrl.wait_steps(ros_node.executor_, 5), ctrl.report() + sim.output()
+    state = next(s for s in ctrl.states if s.step == 5)
+
+    def odom_of_step_5():
+        return next((o for o in odom.messages if o.header.stamp == state.header.stamp), None)
+
+    assert roskit.wait_until(lambda: odom_of_step_5() is not None, 30,
+                             executor=ros_node.executor_), \
+        f'no odometry stamped as step 5 among {len(odom)} messages\n' + sim.output()
+    last = odom_of_step_5()
     assert last.header.frame_id == 'map' and last.child_frame_id == 'base_link'
+    # ENU x is NED east, ENU y is NED north.
+    assert last.pose.pose.position.x == pytest.approx(state.y_east_m, abs=1e-6)
+    assert last.pose.pose.position.y == pytest.approx(state.x_north_m, abs=1e-6)
     assert last.pose.pose.position.x > 100.0
     assert abs(last.pose.pose.position.y) < 1.0
     yaw = 2 * math.atan2(last.pose.pose.orientation.z, last.pose.pose.orientation.w)
@@ -189,7 +213,7 @@ def test_wind_makes_the_ship_drift_the_way_it_blows(node_process, ros_node, from
     wind = node_process('kcs_sim', 'wind', params={'speed_mps': 30.0,
                                                    'from_direction_deg': from_deg,
                                                    'use_sim_time': True})
-    assert ctrl.wait_steps(ros_node.executor_, 60), sim.output() + wind.output()
+    assert ctrl.wait_steps(ros_node.executor_, 60), ctrl.report() + sim.output() + wind.output()
     states = ctrl.states[:61]
     assert all(s.wind_speed_mps == pytest.approx(30.0) for s in states[1:])
     assert states[-1].x_north_m > 10 * 230.0          # it kept going north
@@ -204,9 +228,9 @@ def test_realtime_mode_applies_the_latest_command_at_the_speed_up(node_process, 
     ctrl = ScriptedController(ros_node, lambda k: math.radians(-12.0))
     sim = node_process('kcs_sim', 'simulator', params={'mode': 'realtime', 'speed_up': 100.0,
                                                        'command_timeout_s': 30.0})
-    assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 5), ctrl.report() + sim.output()
     wall0, step0 = time.monotonic(), ctrl.states[-1].step
-    assert ctrl.wait_steps(ros_node.executor_, step0 + 20), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, step0 + 20), ctrl.report() + sim.output()
     wall = time.monotonic() - wall0
     steps = ctrl.states[-1].step - step0
     from kcs_sim.simulator_node import STEP_PERIOD_S
@@ -227,22 +251,39 @@ def test_simulator_holds_step_zero_until_the_listeners_are_there(node_process, r
     from kcs_sim.node_utils import QOS_HISTORY
 
     ctrl = ScriptedController(ros_node, lambda k: 0.0)
-    sim = node_process('kcs_sim', 'simulator', params={'wait_for_subscribers': 2})
+    sim = node_process('kcs_sim', 'simulator', params={'wait_for_subscribers': 2,
+                                                       'start_wait_report_s': 0.5})
     assert roskit.wait_until(lambda: len(ctrl.states) > 0, 30, executor=ros_node.executor_), \
         sim.output()
     # The simulator re-offers step 0 while it waits: several offers, and no step taken.
     assert roskit.wait_until(lambda: ctrl.received >= 4, 30, executor=ros_node.executor_), \
         sim.output()
     assert all(s.step == 0 for s in ctrl.states)      # one listener of two: no step taken
+    # ... and says why in its log.
+    assert roskit.wait_until(lambda: '1 of 2 listeners on /kcs/state' in sim.output(), 30,
+                             executor=ros_node.executor_), sim.output()
     # The second listener takes the state with its history: the simulator counts its own side
     # of the DDS match, and a volatile reader may drop what came before its side matched.
     late = roskit.Collector(ros_node, ShipState, TOPIC_STATE, QOS_HISTORY)
-    assert ctrl.wait_steps(ros_node.executor_, 5), sim.output()
+    assert ctrl.wait_steps(ros_node.executor_, 5), ctrl.report() + sim.output()
     # The simulator's side of the match (its count of 2) may complete before ours: on a busy
     # machine the history can reach this reader after the controller has seen step 5.
     assert roskit.wait_until(lambda: len(late) > 0, 30, executor=ros_node.executor_), \
-        sim.output()
+        ctrl.report() + sim.output()
     assert late.messages[0].step == 0   # the late listener got the start
+
+
+def test_a_start_that_waits_says_what_for(node_process, ros_node):
+    """Step 0 held for wind and a controller, neither there: the log names both, with the
+    DDS matches, so that a start that never comes is not a silent hang."""
+    sim = node_process('kcs_sim', 'simulator', params={'require_wind': True,
+                                                       'start_wait_report_s': 0.5})
+    assert roskit.wait_until(lambda: 'still at step 0' in sim.output(), 30,
+                             executor=ros_node.executor_), sim.output()
+    out = sim.output()
+    assert 'a first message on /kcs/wind (matched publishers: 0; require_wind)' in out, out
+    assert "a first command from 'pd' on /kcs/rudder_command (matched publishers: 0)" in out, out
+    assert 'listeners on' not in out, out     # wait_for_subscribers is 0: not waited for
 
 
 def test_at_path_end_is_validated_at_start():

@@ -81,6 +81,10 @@ PARAMS = [
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
               0, 1000),
+    ParamSpec('start_wait_report_s', 10.0, 'Wall seconds at step 0 (after the start or a '
+              '~/reset) before the simulator logs what it still waits for (listeners, wind, sea '
+              'state, a first answer, with the publishers matched), then as often again',
+              0.1, 3600.0),
     ParamSpec('finished_topic', '', 'The GuidanceStatus topic that says when the path is '
               "finished; empty = the active controller's (pd: /kcs/guidance, ddpg: "
               '/kcs/agent/status)', read_only=True,
@@ -145,11 +149,12 @@ class SimulatorNode(Node):
                                                QOS_HISTORY)
         self.pub_odom = None
         self._set_odom(p['publish_odom'])
-        self.create_subscription(RudderCommand, m.relative(m.TOPIC_RUDDER), self._on_command,
-                                 QOS_STREAM)
-        self.create_subscription(Wind, m.relative(m.TOPIC_WIND), self._on_wind, QOS_LATCHED)
-        self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE), self._on_sea_state,
-                                 QOS_LATCHED)
+        self._sub_command = self.create_subscription(
+            RudderCommand, m.relative(m.TOPIC_RUDDER), self._on_command, QOS_STREAM)
+        self._sub_wind = self.create_subscription(Wind, m.relative(m.TOPIC_WIND),
+                                                  self._on_wind, QOS_LATCHED)
+        self._sub_sea = self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE),
+                                                 self._on_sea_state, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
         for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
             # The defaults are node-relative (this ship's namespace); a name given is as given.
@@ -164,6 +169,7 @@ class SimulatorNode(Node):
         self._gated = False
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
+        self._step0_since = self._wait_start   # wall time this step 0 began (start, ~/reset)
         self._last_command_wall = None
         self._command_wall = {}   # source -> wall time of its latest command
         if p['mode'] == 'lockstep':
@@ -263,6 +269,7 @@ class SimulatorNode(Node):
             # Nobody answered yet: keep offering the current state, count nothing.
             if waited >= 0.5:
                 self._publish()
+            self._report_start_wait()
             return
         if waited >= self._p['command_timeout_s']:
             self._advance(timed_out=True)
@@ -288,9 +295,44 @@ class SimulatorNode(Node):
             self._gated = True
         return ready
 
+    def _start_wait_reasons(self) -> list:
+        """What step 0 still waits for, in words with the DDS matches (empty: nothing)."""
+        p, why = self._p, []
+        have = self.pub_state.get_subscription_count()
+        if have < p['wait_for_subscribers']:
+            why.append(f"{have} of {p['wait_for_subscribers']} listeners on "
+                       f'{self.pub_state.topic_name} (wait_for_subscribers)')
+        for needed, seen, sub, what in (
+                (p['require_wind'], self._wind_seen, self._sub_wind, 'require_wind'),
+                (p['require_sea_state'], self._sea_seen, self._sub_sea, 'require_sea_state')):
+            if needed and not seen:
+                why.append(f'a first message on {sub.topic_name} '
+                           f'(matched publishers: {sub.get_publisher_count()}; {what})')
+        if not self.core.ever_answered:
+            why.append(f"a first command from '{self.core.controller}' on "
+                       f'{self._sub_command.topic_name} '
+                       f'(matched publishers: {self._sub_command.get_publisher_count()})')
+        return why
+
+    def _report_start_wait(self) -> None:
+        """After start_wait_report_s at step 0, say what the start waits for (then as often):
+        a start that never comes (a node missing, or two processes that never matched in DDS)
+        is then visible in the log, not a silent hang."""
+        if self.core.step_index > 0 or self._halted:
+            return
+        period = self._p['start_wait_report_s']
+        waited = time.monotonic() - self._step0_since
+        if waited < period:
+            return
+        why = self._start_wait_reasons()
+        if why:
+            self._warn_throttled('start', f'still at step 0 after {waited:.0f} s, waiting for: '
+                                 + '; '.join(why), period)
+
     def _realtime_tick(self) -> None:
         if not self._may_start():
             self._publish()   # offer state 0 until everyone listening is there
+            self._report_start_wait()
             return
         last = self._last_command_wall
         stale = last is None or time.monotonic() - last > self._p['command_timeout_s']
@@ -348,6 +390,7 @@ class SimulatorNode(Node):
         self._halted = False
         self._path_end_logged = False
         self._last_command_wall = None
+        self._step0_since = time.monotonic()
         self._publish()
         response.success, response.message = True, (
             f'reset to step 0 at ({request.x_north_m:.1f} m N, {request.y_east_m:.1f} m E), '
