@@ -75,11 +75,15 @@ class GatedController:
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg) -> None:
+        previous = self.seen[-1].step if self.seen else None
         self.seen.append(msg)
-        if msg.step in self.answered or msg.step > self.last_step:
+        if msg.step > self.last_step or not self.go:
+            return   # until `go`, the simulator re-offers state 0 and nobody answers
+        if msg.step in self.answered and msg.step != previous:
             return
-        if not self.go:
-            return   # the simulator re-offers state 0 until answered
+        # The same state again is a re-offer: our answer may have been lost (published before
+        # the simulator's side of the match completed), so it is answered again, as the PD and
+        # DDPG nodes do.
         self.answered.add(msg.step)
         self.pub.publish(self.RudderCommand(header=msg.header, rudder_angle_rad=self.rudder_rad,
                                             source='pd', step=msg.step))
@@ -195,7 +199,11 @@ def test_short_run_is_recorded_completely_with_schemas(node_process, ros_node, t
     topics = {topic for topic, _, _, _ in msgs}
     assert {'/clock', '/kcs/state', '/kcs/odom', '/kcs/rudder_command'} <= topics
     commands = [msg for topic, _, _, msg in msgs if topic == '/kcs/rudder_command']
-    assert [c.step for c in commands] == list(range(n_steps + 1))
+    # One answer per step; state 0 may have been answered more than once (a re-offer is
+    # answered again, in case the first answer did not reach the simulator).
+    steps = [c.step for c in commands]
+    zeros = steps.count(0)
+    assert zeros >= 1 and steps == [0] * zeros + list(range(1, n_steps + 1)), steps
 
     # Bag timestamps = simulation time: each state is logged at its own header stamp.
     for topic, _, stamp, msg in msgs:

@@ -12,7 +12,8 @@ pytestmark = pytest.mark.ros
 
 
 class ScriptedController:
-    """Answers each new ShipState with `rudder_of(step)` under one or more source names."""
+    """Answers each new ShipState with `rudder_of(step)` under one or more source names, and a
+    re-offered one with the same commands again."""
 
     def __init__(self, node, rudder_of, sources=('pd',), answer_until=10**9):
         from kcs_interfaces.msg import RudderCommand, ShipState
@@ -26,21 +27,31 @@ class ScriptedController:
         self.answer_until = answer_until
         self.states = []
         self.received = 0          # every message, re-offers included
+        self._answered = []        # the commands that answered the latest state
         self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_HISTORY)
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg):
         self.received += 1
         if self.states and msg.step == self.states[-1].step:
-            return  # the simulator re-offers state 0 until the first answer
+            # A re-offer: the simulator holds step 0 and offers it again until it has an answer.
+            # Ours may have been published before the simulator's side of the match completed,
+            # and lost (its command subscription is volatile): answer again, the same commands,
+            # as the PD and DDPG nodes do. Not answering re-offers left the simulator waiting
+            # for ever, on a loaded machine, in three of these tests.
+            for command in self._answered:
+                self.pub.publish(command)
+            return
         self.states.append(msg)
+        self._answered = []
         if msg.step >= self.answer_until:
             return
         for source in self.sources:
             value = self.rudder_of(msg.step) if callable(self.rudder_of) \
                 else self.rudder_of[source](msg.step)
-            self.pub.publish(self.RudderCommand(header=msg.header, rudder_angle_rad=value,
-                                                source=source, step=msg.step))
+            self._answered.append(self.RudderCommand(header=msg.header, rudder_angle_rad=value,
+                                                     source=source, step=msg.step))
+            self.pub.publish(self._answered[-1])
 
     def wait_steps(self, executor, n, timeout_s=30.0):
         return roskit.wait_until(lambda: len(self.states) > n and self.states[-1].step >= n,
