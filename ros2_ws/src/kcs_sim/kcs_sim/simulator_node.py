@@ -170,6 +170,7 @@ class SimulatorNode(Node):
         self._warn_throttled = ThrottledWarnings(self.get_logger())
         self._wait_start = time.monotonic()
         self._step0_since = self._wait_start   # wall time this step 0 began (start, ~/reset)
+        self._start_reported_at = -math.inf    # wall time of the last 'still at step 0' line
         self._last_command_wall = None
         self._command_wall = {}   # source -> wall time of its latest command
         if p['mode'] == 'lockstep':
@@ -320,14 +321,14 @@ class SimulatorNode(Node):
         is then visible in the log, not a silent hang."""
         if self.core.step_index > 0 or self._halted:
             return
-        period = self._p['start_wait_report_s']
-        waited = time.monotonic() - self._step0_since
-        if waited < period:
-            return
+        now, period = time.monotonic(), self._p['start_wait_report_s']
+        if now - self._step0_since < period or now - self._start_reported_at < period:
+            return     # checked on every tick: the graph queries only once per period
+        self._start_reported_at = now
         why = self._start_wait_reasons()
         if why:
-            self._warn_throttled('start', f'still at step 0 after {waited:.0f} s, waiting for: '
-                                 + '; '.join(why), period)
+            self.get_logger().warning(f'still at step 0 after {now - self._step0_since:.0f} s, '
+                                      'waiting for: ' + '; '.join(why))
 
     def _realtime_tick(self) -> None:
         if not self._may_start():
@@ -390,7 +391,7 @@ class SimulatorNode(Node):
         self._halted = False
         self._path_end_logged = False
         self._last_command_wall = None
-        self._step0_since = time.monotonic()
+        self._step0_since, self._start_reported_at = time.monotonic(), -math.inf
         self._publish()
         response.success, response.message = True, (
             f'reset to step 0 at ({request.x_north_m:.1f} m N, {request.y_east_m:.1f} m E), '
