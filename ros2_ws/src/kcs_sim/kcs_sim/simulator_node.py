@@ -140,27 +140,7 @@ class SimulatorNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        # /clock keeps its history as the state does: a recorder whose /clock subscription
-        # matched a few steps into a lockstep run still gets the first ticks. Nodes under
-        # use_sim_time subscribe volatile (rclpy's time source) and get only new ones.
-        self.pub_clock = (self.create_publisher(Clock, m.TOPIC_CLOCK, QOS_HISTORY)
-                          if p['publish_clock'] else None)
-        self.pub_state = self.create_publisher(ShipState, m.relative(m.TOPIC_STATE),
-                                               QOS_HISTORY)
-        self.pub_odom = None
-        self._set_odom(p['publish_odom'])
-        self._sub_command = self.create_subscription(
-            RudderCommand, m.relative(m.TOPIC_RUDDER), self._on_command, QOS_STREAM)
-        self._sub_wind = self.create_subscription(Wind, m.relative(m.TOPIC_WIND),
-                                                  self._on_wind, QOS_LATCHED)
-        self._sub_sea = self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE),
-                                                 self._on_sea_state, QOS_LATCHED)
-        self.create_service(Reset, '~/reset', self._on_reset)
-        for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
-            # The defaults are node-relative (this ship's namespace); a name given is as given.
-            self.create_subscription(GuidanceStatus,
-                                     topic if p['finished_topic'] else m.relative(topic),
-                                     lambda msg, t=topic: self._on_status(msg, t), QOS_STREAM)
+        self._create_topics(p)
         self._path_end_logged = False
 
         self._halted = False
@@ -186,6 +166,30 @@ class SimulatorNode(Node):
             f"{p['at_path_end']} (status from {p['finished_topic'] or 'the active controller'})")
 
     # --- helpers ------------------------------------------------------------------------
+    def _create_topics(self, p: dict) -> None:
+        """The publishers, subscriptions and ~/reset service (node-relative, but for /clock)."""
+        # /clock keeps its history as the state does: a recorder whose /clock subscription
+        # matched a few steps into a lockstep run still gets the first ticks. Nodes under
+        # use_sim_time subscribe volatile (rclpy's time source) and get only new ones.
+        self.pub_clock = (self.create_publisher(Clock, m.TOPIC_CLOCK, QOS_HISTORY)
+                          if p['publish_clock'] else None)
+        self.pub_state = self.create_publisher(ShipState, m.relative(m.TOPIC_STATE),
+                                               QOS_HISTORY)
+        self.pub_odom = None
+        self._set_odom(p['publish_odom'])
+        self._sub_command = self.create_subscription(
+            RudderCommand, m.relative(m.TOPIC_RUDDER), self._on_command, QOS_STREAM)
+        self._sub_wind = self.create_subscription(Wind, m.relative(m.TOPIC_WIND),
+                                                  self._on_wind, QOS_LATCHED)
+        self._sub_sea = self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE),
+                                                 self._on_sea_state, QOS_LATCHED)
+        self.create_service(Reset, '~/reset', self._on_reset)
+        for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
+            # The defaults are node-relative (this ship's namespace); a name given is as given.
+            self.create_subscription(GuidanceStatus,
+                                     topic if p['finished_topic'] else m.relative(topic),
+                                     lambda msg, t=topic: self._on_status(msg, t), QOS_STREAM)
+
     def _initial_state(self, x=None, y=None, psi=None, u=None):
         p = self._p
         return initial_state(
