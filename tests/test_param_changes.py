@@ -143,6 +143,20 @@ def _sim_steps_of_five_answers(node) -> int:
     return node.core.step_index
 
 
+def _sim_reports_start_wait_after_2s(node) -> bool:
+    """Whether a lockstep tick 2 s into an unanswered step 0 logs 'still at step 0'."""
+    _sim_restart(node)
+    said = []
+    logger = node.get_logger()
+    logger.warning = lambda text, *args, **kwargs: said.append(text)
+    try:
+        node._step0_since = time.monotonic() - 2.0
+        node._lockstep_tick()
+    finally:
+        del logger.warning                   # the class's method again
+    return any(text.startswith('still at step 0') for text in said)
+
+
 def _ilos_run(node) -> tuple:
     """Three states off a quadrant_1 path, each with a 0.5 rad rudder: (psi_d, y_int)."""
     from kcs_guidance.paths import load_scenario
@@ -275,6 +289,8 @@ CASES = {
     ('simulator', 'max_steps'): Case(2, -1, 'max_steps', _sim_steps_of_five_answers, _eq(2)),
     ('simulator', 'publish_odom'): Case(False, 'no', 'type', lambda n: n.pub_odom is None,
                                         _eq(True)),
+    ('simulator', 'start_wait_report_s'): Case(1.0, 0.0, 'start_wait_report_s',
+                                               _sim_reports_start_wait_after_2s, _eq(True)),
     ('wind', 'speed_mps'): Case(12.0, -1.0, 'speed_mps', _wind_sample,
                                 lambda n, a: a[0] == pytest.approx(12.0)),
     ('wind', 'from_direction_deg'): Case(90.0, 400.0, 'from_direction_deg', _wind_sample,
