@@ -177,8 +177,8 @@ def test_odometry_is_enu(node_process, ros_node):
     # Heading east (psi = pi/2 in NED) from the origin: ENU x grows, yaw_enu = 0.
     sim = node_process('kcs_sim', 'simulator', params={'initial_heading_rad': math.pi / 2})
     # Compare the odometry of step 5 with its ShipState (same stamp), not "the sixth odometry
-    # message": while the controller's side of the match is late, the simulator re-offers
-    # step 0 (and its odometry) every 0.5 s, so a count of messages says nothing of steps.
+    # message": until it has a first answer the simulator re-offers step 0 (and its odometry)
+    # every 0.5 s, so a count of messages says nothing of steps.
     assert ctrl.wait_steps(ros_node.executor_, 5), ctrl.report() + sim.output()
     state = next(s for s in ctrl.states if s.step == 5)
 
