@@ -14,9 +14,9 @@ bag times as the original.
 
 Real time: two namespaced ships on the ellipse at once (PD-ILOS in /ship1, DDPG in /ship2)
 at 50x real time; both complete, nothing reaches the root namespace, each track equals the
-in-process run with the same late steps (read from the bag) to 1e-9 L, and so does its RMS
-cross-track error (PD-ILOS's also within 2 % of the plain lockstep run's; see
-RMS_REL_TOLERANCE_PD).
+in-process run with the same late steps (read from the bag; tests/late_steps.py) to 1e-9 L,
+and so does its RMS cross-track error; its difference from the plain lockstep run's, which
+depends on how many steps the machine's load made late, is printed.
 """
 from __future__ import annotations
 
@@ -235,114 +235,44 @@ def test_a_namespaced_recording_replays_into_other_namespaces_identically(
 
 
 # --- several ships in real time -----------------------------------------------------------
-#: The check that holds on any machine: a real-time step applies the controller's latest
-#: answer at the wall tick, so an answer that comes after the tick is applied one step (or
-#: more) late. The bag says which answer each step applied (the state's held command against
-#: the recorded commands, each naming the state it answers); the in-process run with the same
-#: answers late at the same steps must equal the real-time run to TRACK_ATOL_L.
+#: The check that holds on any machine (tests/late_steps.py): a real-time step applies the
+#: controller's latest answer at the wall tick, so an answer that comes after the tick is
+#: applied one step (or more) late; the in-process run with the same steps late as the bag's
+#: must equal the real-time run to TRACK_ATOL_L, and so must the RMS cross-track error the
+#: comparison reads from the bag (1e-9 relative); with no step late, it must equal the plain
+#: lockstep run's too. Against the lockstep run with steps late there is no bound that holds
+#: on any machine, so the difference is printed: `python3 tools/late_step_sensitivity.py`
+#: runs the ellipse in process with one step late, at every other step: PD-ILOS's RMS changes
+#: by at most 0.47 % (95th percentile 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %,
+#: median 0.02 %): its policy acts near the rudder limit, so one late answer in a turn moves
+#: the whole rest of the track. Late steps add up: DDPG -17.0 % with 3 late steps at a
+#: real-time factor of 37 (a slower 2-core machine, one core busy), and PD-ILOS +3.28 % in
+#: test_interactive.py at 100x with both cores busy.
 TRACK_ATOL_L = 1e-9
-#: Answers more than this many steps old are not looked for (a run holding its rudder longer
-#: fails: a step that applied none of its own controller's recent answers).
-LAG_MAX = 5
-#: The RMS cross-track error the comparison reads from the bag must equal the in-process run with
-#: the same late steps (1e-9 relative), and, with no step late, the plain lockstep run's (which
-#: checks the late-step model itself). Against the lockstep run, with late steps, only PD-ILOS has
-#: a bound that holds on any machine: `python3 tools/late_step_sensitivity.py` runs the ellipse in
-#: process with one step late, at every other step: PD-ILOS's RMS changes by at most 0.47 % (95th
-#: percentile 0.07 %), DDPG's by up to 13.7 % (95th percentile 3.0 %, median 0.02 %): its policy
-#: acts near the rudder limit, so one late answer in a turn moves the whole rest of the track, and
-#: a few late steps add up (-17.0 % with 3 late steps at a real-time factor of 37, seen on a slower
-#: 2-core machine with one core busy). So: 2 % for PD-ILOS (as test_interactive.py); for DDPG the
-#: difference is printed, not bounded; what pins both runs down is the schedule check.
-RMS_REL_TOLERANCE_PD = 0.02
 REALTIME_SPEED_UP = 50.0
 REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
                  'ship2': ('/ship2', 'ellipse_calm', 'ddpg')}
 
 
-def _commands_by_step(bag: Path) -> dict:
-    """{state step answered: saturated command [rad]} of the bag's /kcs/rudder_command."""
-    from rosbags.highlevel import AnyReader
-
-    from kcs_sim import constants as c
-
-    out = {}
-    with AnyReader([bag]) as reader:
-        conns = [x for x in reader.connections if x.topic == '/kcs/rudder_command']
-        for conn, _, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            out[int(msg.step)] = float(np.clip(msg.rudder_angle_rad, -c.RUDDER_LIMIT_RAD,
-                                               c.RUDDER_LIMIT_RAD))
-    return out
-
-
-def _applied_schedule(bag: Path, state) -> tuple:
-    """(schedule, unrecorded): per step k (state k -> k + 1) the state whose answer was applied
-    (k on time, k - 1 one step late, ...; None for the simulator's initial command), and the
-    steps whose answer is not in the bag (taken as on time: the track check then decides).
-    AssertionError if a step applied none of the last LAG_MAX + 1 recorded answers."""
-    commands = _commands_by_step(bag)
-    schedule, unrecorded = [], []
-    for k in range(len(state) - 1):
-        applied = state.rudder_command_rad[k + 1]
-        j = next((k - lag for lag in range(LAG_MAX + 1)
-                  if abs(commands.get(k - lag, np.inf) - applied) <= 1e-12), None)
-        if j is None and k not in commands and abs(applied) > 1e-12:
-            j = k
-            unrecorded.append(k)
-        assert j is not None or k < 2 and abs(applied) <= 1e-12, (k, applied)
-        schedule.append(j)
-    return schedule, unrecorded
-
-
-class _Scheduled:
-    """The in-process controller, its answers applied as ``schedule`` says (see above).
-
-    PD-ILOS is given the previous *applied* command (``applied_command_rad``), whose
-    saturation its anti-windup reads as the ILOS node reads it from the state it answers
-    (``ShipState.rudder_command_rad``); in process the controller would otherwise look at its
-    own latest answer, which differs after a late step (seen: step 1 late, the applied answer
-    of state 0 saturated, state 1's own answer not, and the integral parted from state 2 on)."""
-
-    def __init__(self, inner, schedule: list):
-        self.inner, self.schedule, self.name = inner, schedule, inner.name
-        self.answers = []
-        self.applied = None
-
-    def reset(self, waypoints_L, state_nd) -> None:
-        self.answers = []
-        self.applied = None
-        self.inner.reset(waypoints_L, state_nd)
-
-    def act(self, state_nd, dt_nd: float) -> float:
-        applied = {'applied_command_rad': self.applied} if self.name == 'pd' else {}
-        self.answers.append(self.inner.act(state_nd, dt_nd, **applied))
-        k = len(self.answers) - 1
-        j = self.schedule[k] if k < len(self.schedule) else k
-        self.applied = 0.0 if j is None else self.answers[j]
-        return self.applied
-
-    @property
-    def finished(self) -> bool:
-        return self.inner.finished
-
-
 def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
+    from late_steps import SameLateSteps
+
     from kcs_bringup.compare import analyse_run
     from kcs_drl_agent.controller import DDPGController
     from kcs_guidance.controllers import PDILOSController
     from kcs_guidance.runner import run_closed_loop
     from kcs_recording import bag_io
+    from kcs_sim import constants as c
     from kcs_sim import messages as m
 
     assert summary['completed'] and summary['mode'] == 'realtime', summary
     data = bag_io.read_run(bag)
     assert set(data.state.controller) <= {controller, 'none'}, set(data.state.controller)
     assert data.state.step.tolist() == list(range(summary['steps'] + 1))
-    schedule, unrecorded = _applied_schedule(bag, data.state)
-    late = [k - j for k, j in enumerate(schedule) if j is not None and j < k]
     make = PDILOSController if controller == 'pd' else DDPGController.from_file
-    ref = run_closed_loop(scenario, _Scheduled(make(), schedule))
+    model = SameLateSteps(make(), data.state.rudder_command_rad[1:], c.RUDDER_LIMIT_RAD)
+    ref = run_closed_loop(scenario, model)
+    late = model.late_steps
     status = data.status[m.STATUS_TOPIC_OF[controller]]
     k_end = int(status.step[np.argmax(status.finished)])
     assert ref.termination == 'finished' and len(ref.x_L) == k_end + 1, (len(ref.x_L), k_end)
@@ -352,16 +282,13 @@ def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
     rms, rms_ref = run.metrics['rms_cte_L'], lockstep.metrics['rms_cte_L']
     print(f'{name} ({ns}, {scenario}, {controller}) at {REALTIME_SPEED_UP:g}x: '
           f"{len(run.time_s)} steps, real-time factor {summary['real_time_factor']:.1f}, "
-          f'late steps {len(late)} (max {max(late, default=0)}), answers missing in the bag '
-          f'{unrecorded}, equal to the in-process run with those late; RMS {rms:.6f} L; '
-          f'lockstep {rms_ref:.6f} L; difference '
+          f'late steps {len(late)} (max {max(late, default=0)}), equal to the in-process run '
+          f'with those late; RMS {rms:.6f} L; lockstep {rms_ref:.6f} L; difference '
           f'{100 * (rms - rms_ref) / rms_ref:+.3f} %')
     assert run.completed and math.isfinite(rms)
     assert rms == pytest.approx(ref.metrics['rms_cte_L'], rel=1e-9, abs=1e-12)
     if not late:          # the late-step model, with nothing late, is the plain controller
         assert rms == pytest.approx(rms_ref, rel=1e-9, abs=1e-12)
-    if controller == 'pd':
-        assert rms == pytest.approx(rms_ref, rel=RMS_REL_TOLERANCE_PD)
 
 
 def test_two_namespaced_ships_in_real_time_follow_their_lockstep_runs(ros_node, tmp_path):
