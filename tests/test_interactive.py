@@ -15,8 +15,9 @@ tick that advances state k (a busy machine, or a tick shorter than the ILOS + PD
 that step applies the answer to state k - 1, one decision period (5.59 s) late. How many
 steps are late depends on the machine's load: at 50x and 200x here none (0.203420 L, equal to
 the lockstep run), at 1000x +0.3 %, and at 100x in a whole `make test` with both cores kept
-busy +3.28 %, over the 2 % bound this test once had. The difference is printed. A run that
-holds its rudder for over ten steps fails the schedule check, as it should.
+busy +3.28 %, over the 2 % bound this test once had. The difference is printed. A step that
+applied a command none of the controller's answers gives (a controller that answered
+differently, or a command from elsewhere) fails the schedule check.
 """
 from __future__ import annotations
 
@@ -75,7 +76,6 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
     heading0 = data.state.heading_rad[keep[0]]
     assert start_error_L * c.L_M < 1e-3, (x0, y0)            # 1 mm at full scale
     assert heading0 == pytest.approx(sc.start_psi_rad, abs=1e-9)
-    assert run.completed, run.metrics
     assert run.path == 'ellipse' and run.controller == 'pd', (run.path, run.controller)
     # One state per step from the reset on, nothing lost.
     assert data.state.step[keep].tolist() == list(range(len(keep))), data.state.step[keep]
@@ -83,16 +83,21 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
     applied_rad = data.state.rudder_command_rad[keep[0] + 1:]
     model = SameLateSteps(PDILOSController(), applied_rad, c.RUDDER_LIMIT_RAD)
     same_late = run_closed_loop(SCENARIO, model)
+    late = model.late_steps
+    n = min(len(keep), len(same_late.x_L))   # the tracks first: they say why a run went astray
+    np.testing.assert_allclose(data.state.x_L[keep[:n]], same_late.x_L[:n], atol=TRACK_ATOL_L)
+    np.testing.assert_allclose(data.state.y_L[keep[:n]], same_late.y_L[:n], atol=TRACK_ATOL_L)
+    # A run can follow its in-process twin and still miss the path: with most steps late (seen
+    # at 2000x with both cores busy: up to 5 steps late) PD-ILOS can go astray.
+    assert run.completed, (f'{len(late)} steps late (max {max(late, default=0)}): too slow a '
+                           f'machine for {SPEED_UP:g}x real time', run.metrics)
     assert same_late.termination == 'finished' and len(same_late.x_L) == len(keep), \
         (same_late.termination, len(same_late.x_L), len(keep))
-    np.testing.assert_allclose(data.state.x_L[keep], same_late.x_L, atol=TRACK_ATOL_L)
-    np.testing.assert_allclose(data.state.y_L[keep], same_late.y_L, atol=TRACK_ATOL_L)
 
     ref = run_scenario(SCENARIO, 'pd', tmp_path / 'lockstep', log=lambda *a: None)
     assert ref['completed'], ref
     ref_run = analyse_run(tmp_path / 'lockstep')
     rms, rms_ref = run.metrics['rms_cte_L'], ref_run.metrics['rms_cte_L']
-    late = model.late_steps
     timeouts = int(data.state.command_timeouts[-1])
     print(f'\ninteractive ({SPEED_UP:g}x real time): start error {start_error_L * c.L_M:.2e} m,'
           f' resets seen {len(data.resets)}, misses {timeouts}, steps {len(run.time_s)}, '

@@ -2,7 +2,8 @@
 
 A run made with known steps late stands in for a recording: its applied commands alone must
 give back those late steps and the same track, bit for bit; a command no answer gives fails
-with the step named.
+with the step named, and so does one older than the answer applied at the step before (the
+simulator applies the latest command it received).
 """
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ import pytest
 from late_steps import SameLateSteps, ScheduleMismatch
 
 SCENARIO = 'ellipse_calm'
-LATE = {20: 1, 21: 2, 90: 1, 150: 3}          # step: how many steps late its answer is
+#: step: how many steps late its answer is. As in the simulator, which applies the latest
+#: answer it received, no step applies an older answer than the step before (21 and 150 hold).
+LATE = {20: 1, 21: 2, 90: 1, 148: 1, 149: 2, 150: 3}
 
 
 class _LateAt:
@@ -74,4 +77,16 @@ def test_a_command_no_answer_gives_is_named_with_its_step(late_run):
     bad = applied_rad.copy()
     bad[60] += 1e-3                                   # a command held from nowhere
     with pytest.raises(ScheduleMismatch, match=r'^step 60: the recorded run applied'):
+        run_closed_loop(SCENARIO, SameLateSteps(PDILOSController(), bad, c.RUDDER_LIMIT_RAD))
+
+
+def test_an_answer_older_than_one_applied_before_is_refused(late_run):
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from kcs_sim import constants as c
+
+    _, applied_rad = late_run
+    bad = applied_rad.copy()
+    bad[60] = applied_rad[40]                         # step 59 applied the answer to state 59
+    with pytest.raises(ScheduleMismatch, match=r'^step 60: .* states 59\.\.60 gives'):
         run_closed_loop(SCENARIO, SameLateSteps(PDILOSController(), bad, c.RUDDER_LIMIT_RAD))
