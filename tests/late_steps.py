@@ -48,7 +48,7 @@ class SameLateSteps:
     Which answer step k applied: the simulator applies the latest command it received, and a
     controller answers its states in order, so step k applies the answer to a state j with
     j <= k and j no older than the one step k - 1 applied; there is no bound on how late (at
-    2000x real time, with both cores busy, answers came 10 steps late and more). Of the
+    2000x real time, with both cores busy, answers came up to 40 steps late). Of the
     answers in that range that give the recorded command, the oldest is taken as applied
     (where a saturated rudder makes several equal, the oldest keeps every later answer in
     range); ``lags`` reports, per step, how late the newest of them is (0: on time; None: a
