@@ -88,7 +88,7 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
     np.testing.assert_allclose(data.state.x_L[keep[:n]], same_late.x_L[:n], atol=TRACK_ATOL_L)
     np.testing.assert_allclose(data.state.y_L[keep[:n]], same_late.y_L[:n], atol=TRACK_ATOL_L)
     # A run can follow its in-process twin and still miss the path: with most steps late (seen
-    # at 2000x with both cores busy: up to 5 steps late) PD-ILOS can go astray.
+    # at 2000x with both cores busy: answers up to 40 steps late) PD-ILOS can go astray.
     assert run.completed, (f'{len(late)} steps late (max {max(late, default=0)}): too slow a '
                            f'machine for {SPEED_UP:g}x real time', run.metrics)
     assert same_late.termination == 'finished' and len(same_late.x_L) == len(keep), \
