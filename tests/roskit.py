@@ -11,9 +11,12 @@ Used by every node and graph test of the project:
 - `ros2(*args)`: the `ros2` command, asked again while it answers 'Node not found'.
 - `graph_view(node, topics)`: what the test's own node sees of the graph, for a failure's
   message (which nodes, how many publishers and subscribers on each topic).
+- `trigger_json(node, service)`: a std_srvs/Trigger ``~/status`` service's JSON answer (the
+  recorder's, the simulator's); None when it does not answer in time.
 """
 from __future__ import annotations
 
+import json
 import subprocess
 import time
 from pathlib import Path
@@ -47,6 +50,24 @@ path:
     - [10.0, 6.0]
 start: {x_L: 0.0, y_L: 1.0, psi_deg: 0.0, u_nd: 1.0}
 """
+
+
+def trigger_json(node, service: str, timeout_s: float = 20.0):
+    """Call the std_srvs/Trigger ``service`` from ``node`` (spinning its ``executor_``) and
+    return the JSON of its answer; None if the service is not there or does not answer within
+    ``timeout_s`` [s]."""
+    from std_srvs.srv import Trigger
+
+    client = node.create_client(Trigger, service)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return None
+        future = client.call_async(Trigger.Request())
+        if not wait_until(future.done, timeout_s, executor=node.executor_):
+            return None
+        return json.loads(future.result().message)
+    finally:
+        node.destroy_client(client)
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0, spin=None,

@@ -61,7 +61,16 @@ def test_pd_ilos_graph_completes_a_short_path_and_equals_in_process(node_process
     assert roskit.wait_until(lambda: 'path finished at step' in procs[-1].output(), 20,
                              executor=ros_node.executor_), procs[-1].output()[-1500:]
     assert 'at_path_end=hold' in procs[-1].output() and procs[-1].alive()
-    assert max(s.step for s in states.messages) <= k_end + 1
+    # Its ~/status names the last state it published, which the scenario runner waits for
+    # before it stops anything: k_end or the one step after, and it reaches a listener.
+    sim = roskit.trigger_json(ros_node, '/simulator/status')
+    assert sim is not None and sim['halted'] and sim['controller'] == 'pd', sim
+    assert sim['step'] in (k_end, k_end + 1), (sim, k_end)
+    assert roskit.wait_until(lambda: any(s.step == sim['step'] for s in states.messages), 10,
+                             executor=ros_node.executor_), (sim, len(states))
+    last = next(s for s in states.messages if s.step == sim['step'])
+    assert m.stamp_to_ns(last.header.stamp) == sim['stamp_ns']
+    assert max(s.step for s in states.messages) == sim['step']
     procs[-1].stop()
     seq = roskit.states_until(states.messages, k_end)
     assert [s.step for s in seq] == list(range(k_end + 1))

@@ -10,8 +10,6 @@ holds its topics under their root names (read as any recording).
 """
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
@@ -61,19 +59,6 @@ def _start_ship2(node_process):
             node_process('kcs_sim', 'simulator', ros_args=ros,
                          params=dict(_start_params('quadrant_1'), controller='ddpg',
                                      wait_for_subscribers=2, publish_clock=False))]
-
-
-def _recorder_status(node, service: str, timeout_s: float = 20.0) -> dict:
-    from std_srvs.srv import Trigger
-
-    client = node.create_client(Trigger, service)
-    try:
-        assert client.wait_for_service(timeout_sec=timeout_s), f'no {service} service'
-        future = client.call_async(Trigger.Request())
-        assert roskit.wait_until(future.done, timeout_s, executor=node.executor_)
-        return json.loads(future.result().message)
-    finally:
-        node.destroy_client(client)
 
 
 def _finished_step(status, states, node, procs) -> int:
@@ -151,10 +136,10 @@ def _assert_ship1_bag(ros_node, recorder, bag, states, ref, k_end):
     from kcs_sim import messages as m
 
     last_step = max(s.step for s in states)
-    last_ns = next(s for s in states if s.step == last_step).header.stamp
-    last_ns = last_ns.sec * 1_000_000_000 + last_ns.nanosec
-    assert roskit.wait_until(lambda: _recorder_status(ros_node, '/ship1/recorder/status')[
-        'topics'].get(m.TOPIC_STATE, {}).get('last_stamp_ns') == last_ns, 60,
+    last_ns = m.stamp_to_ns(next(s for s in states if s.step == last_step).header.stamp)
+    assert roskit.wait_until(lambda: (roskit.trigger_json(ros_node, '/ship1/recorder/status')
+                                      or {'topics': {}})['topics'].get(
+        m.TOPIC_STATE, {}).get('last_stamp_ns') == last_ns, 60,
         executor=ros_node.executor_), recorder.output()[-1500:]
     assert recorder.stop() == 0, recorder.output()[-1500:]
     run = bag_io.read_run(bag)

@@ -166,23 +166,8 @@ def test_compare_reads_namespaced_runs_beside_a_root_run(lockstep_runs, tmp_path
 
 
 # --- replay of a namespaced recording -----------------------------------------------------
-def _recorder_status(node, service: str, timeout_s: float = 20.0):
-    from std_srvs.srv import Trigger
-
-    client = node.create_client(Trigger, service)
-    try:
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            return None
-        future = client.call_async(Trigger.Request())
-        if not roskit.wait_until(future.done, timeout_s, executor=node.executor_):
-            return None
-        return json.loads(future.result().message)
-    finally:
-        node.destroy_client(client)
-
-
 def _recorded_counts(node, service: str) -> dict:
-    status = _recorder_status(node, service)
+    status = roskit.trigger_json(node, service)
     return {} if status is None else {t: v.get('count', 0)
                                       for t, v in status['topics'].items() if v.get('count')}
 

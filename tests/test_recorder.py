@@ -95,18 +95,9 @@ class GatedController:
 
 def recorder_status(node, timeout_s: float = 10.0) -> dict:
     """The recorder's ``~/status`` answer (JSON) through std_srvs/Trigger."""
-    import json
-
-    from std_srvs.srv import Trigger
-
-    client = node.create_client(Trigger, '/recorder/status')
-    try:
-        assert client.wait_for_service(timeout_sec=timeout_s), 'no /recorder/status service'
-        future = client.call_async(Trigger.Request())
-        assert roskit.wait_until(future.done, timeout_s, executor=node.executor_)
-        return json.loads(future.result().message)
-    finally:
-        node.destroy_client(client)
+    status = roskit.trigger_json(node, '/recorder/status', timeout_s)
+    assert status is not None, 'no answer from /recorder/status'
+    return status
 
 
 def wait_recorder(node, predicate, timeout_s: float = 20.0) -> bool:

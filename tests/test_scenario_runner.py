@@ -1,5 +1,6 @@
 """run_scenario's own logic without a graph: scenarios a controller would refuse, a node's own
-error instead of a retry, the simulator's step count."""
+error instead of a retry, the simulator's step count, the recording confirmed up to the
+simulator's last state."""
 from __future__ import annotations
 
 import pytest
@@ -71,3 +72,61 @@ def test_node_problems_and_the_simulators_step_count_come_from_the_logs():
                       '(states 0..41 published)\n')
     assert simulator_steps(sim) == 41
     assert simulator_steps(FakeProcess('[INFO] up\n')) is None
+
+
+class FakeMonitor:
+    """The runner's view of a graph whose controller said finished at the status stamp and
+    whose simulator answers ~/status with ``simulator`` (None: no answer)."""
+
+    def __init__(self, status_ns: int, simulator):
+        from builtin_interfaces.msg import Time
+        from kcs_interfaces.msg import GuidanceStatus
+
+        self.controller = 'pd'
+        self.last_status = GuidanceStatus(finished=True)
+        self.last_status.header.stamp = Time(sec=status_ns // 10**9, nanosec=status_ns % 10**9)
+        self.simulator = simulator
+        self.asked = []       # (topic, stamp_ns) the recorder was asked to hold
+
+    def wait_status(self, node, predicate, timeout_s=10.0):
+        assert node == 'simulator'
+        return self.simulator if self.simulator is not None and predicate(self.simulator) \
+            else None
+
+    def recorder_has(self, topic, stamp_ns, timeout_s=10.0):
+        self.asked.append((topic, stamp_ns))
+        return True
+
+
+@pytest.mark.parametrize('sim_step', [54, 55])
+def test_the_recording_is_confirmed_up_to_the_simulators_last_state(sim_step):
+    """The simulator may step once more before the finished status (step 54) reaches it: the
+    runner must wait for that state in the bag, not for the status's (CI lost state 55)."""
+    from kcs_bringup.scenario_runner import _confirm_recording
+    from kcs_sim import messages as m
+
+    dt_ns = 5_480_000_000
+    monitor = FakeMonitor(54 * dt_ns, {'step': sim_step, 'stamp_ns': sim_step * dt_ns,
+                                       'halted': True, 'controller': 'pd'})
+    logged = []
+    _confirm_recording(monitor, {'recorder': None, 'simulator': None}, logged.append,
+                       halted=True)
+    assert monitor.asked == [(m.TOPIC_STATE, sim_step * dt_ns),
+                             (m.TOPIC_GUIDANCE, 54 * dt_ns)] and not logged
+
+
+def test_a_simulator_that_never_says_halted_is_reported_and_the_status_stamp_kept():
+    from kcs_bringup.scenario_runner import _confirm_recording
+    from kcs_sim import messages as m
+
+    monitor = FakeMonitor(7_000, {'step': 8, 'stamp_ns': 8_000, 'halted': False})
+    logged = []
+    _confirm_recording(monitor, {'recorder': None, 'simulator': None}, logged.append,
+                       halted=True)
+    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
+    assert len(logged) == 1 and 'did not say it halted' in logged[0]
+    # A swap run (sailing on at the path end) does not ask the simulator at all.
+    monitor = FakeMonitor(7_000, None)
+    _confirm_recording(monitor, {'recorder': None, 'simulator': None}, logged.append,
+                       halted=False)
+    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]

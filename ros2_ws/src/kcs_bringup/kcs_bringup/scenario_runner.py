@@ -202,27 +202,38 @@ class Monitor:
             self.finished = bool(getattr(self.statuses.get(name), 'finished', False))
         return ok
 
-    def recorder_has(self, topic: str, stamp_ns: int, timeout_s: float = 10.0) -> bool:
-        """Wait until the recorder wrote ``topic`` up to ``stamp_ns`` (its ~/status service)."""
+    def wait_status(self, node: str, predicate, timeout_s: float = 10.0) -> Optional[dict]:
+        """Ask the graph's ``node`` for its ``~/status`` (std_srvs/Trigger, JSON) until
+        ``predicate(answer)`` holds; that answer, or None after ``timeout_s`` [s]."""
         import json
 
         from std_srvs.srv import Trigger
 
-        client = self.node.create_client(Trigger, self.namespace + '/recorder/status')
+        client = self.node.create_client(Trigger, f'{self.namespace}/{node}/status')
         end = time.monotonic() + timeout_s
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            return False
-        while time.monotonic() < end:
-            future = client.call_async(Trigger.Request())
-            while not future.done() and time.monotonic() < end:
-                self.executor.spin_once(timeout_sec=0.02)
-            if future.done() and future.result() is not None:
-                info = json.loads(future.result().message).get('topics', {}).get(topic, {})
-                last = info.get('last_stamp_ns')
-                if last is not None and last >= stamp_ns:
-                    return True
-            self.spin_for(0.05)
-        return False
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                return None
+            while time.monotonic() < end:
+                future = client.call_async(Trigger.Request())
+                while not future.done() and time.monotonic() < end:
+                    self.executor.spin_once(timeout_sec=0.02)
+                if future.done() and future.result() is not None:
+                    answer = json.loads(future.result().message)
+                    if predicate(answer):
+                        return answer
+                self.spin_for(0.05)
+            return None
+        finally:
+            self.node.destroy_client(client)
+
+    def recorder_has(self, topic: str, stamp_ns: int, timeout_s: float = 10.0) -> bool:
+        """Wait until the recorder wrote ``topic`` up to ``stamp_ns`` (its ~/status service)."""
+        def has(answer: dict) -> bool:
+            last = answer.get('topics', {}).get(topic, {}).get('last_stamp_ns')
+            return last is not None and last >= stamp_ns
+
+        return self.wait_status('recorder', has, timeout_s) is not None
 
     def close(self) -> None:
         import rclpy
@@ -362,7 +373,9 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         reason, swap_record = _watch(monitor, procs, time_limit_s, stall_timeout_s,
                                      (swap_at_s, controller, swap_to) if swap else None, log)
         wall = time.monotonic() - wall0
-        _confirm_recording(monitor, procs, log)
+        # A swap run sails on past the path end (graph_nodes): only a halted simulator has a
+        # last state to wait for.
+        _confirm_recording(monitor, procs, log, halted=reason == 'finished' and not swap)
     finally:
         _stop_graph(procs)
         monitor.close()
@@ -422,13 +435,32 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
             return 'stalled', swap_record
 
 
-def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log) -> None:
-    """Before anything stops: the recording must hold the run up to its last step."""
+#: Wall seconds the simulator may take to halt after the finished status reached the runner.
+HALT_TIMEOUT_S = 30.0
+
+
+def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
+                       halted: bool) -> None:
+    """Before anything stops: the recording must hold the run up to its last state.
+
+    The last status is the controller's finished one. With ``halted`` (the simulator stops
+    advancing at the path end) the last state is the simulator's own (``~/status``): it may
+    have taken one more step before the finished status reached it, and stopping it before
+    that state reached the recorder lost it (CI: a bag one state short, three runs at once).
+    """
     if monitor.last_status is None or 'recorder' not in procs:
         return
-    stamp = monitor.last_status.header.stamp
-    stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-    for topic in (m.TOPIC_STATE, STATUS_TOPICS[monitor.controller]):
+    status_ns = m.stamp_to_ns(monitor.last_status.header.stamp)
+    state_ns = status_ns
+    if halted and 'simulator' in procs:
+        sim = monitor.wait_status('simulator', lambda a: a.get('halted'), HALT_TIMEOUT_S)
+        if sim is None or sim.get('stamp_ns') is None:
+            log(f'  warning: the simulator did not say it halted in {HALT_TIMEOUT_S:g} s; the '
+                'recording is confirmed up to the last status only')
+        else:
+            state_ns = max(state_ns, int(sim['stamp_ns']))
+    for topic, stamp_ns in ((m.TOPIC_STATE, state_ns),
+                            (STATUS_TOPICS[monitor.controller], status_ns)):
         if not monitor.recorder_has(topic, stamp_ns):
             log(f'  warning: the recorder did not confirm {topic} up to the end')
 

@@ -72,6 +72,11 @@ def stamp_to_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def stamp_to_ns(stamp) -> int:
+    """Nanoseconds of a builtin_interfaces/Time (exact, as the recorder's stamps)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def ship_state_msg(state_nd: np.ndarray, *, step: int, time_s: float,
                    rudder_command_rad: float, controller: str, rejected_commands: int = 0,
                    command_timeouts: int = 0, wind_speed_mps: float = 0.0,

@@ -15,10 +15,16 @@ Modes:
 - realtime: a wall timer advances one step every `step_period_s / speed_up` with the latest
   command of the active controller (a miss when it is older than `command_timeout_s`).
 
+`~/status` (std_srvs/Trigger) answers with JSON: the last state published (`step`,
+`stamp_ns`), whether the node has stopped advancing (`halted`: the path end under `hold` or
+`stop`, `max_steps`, the model domain left) and the active controller, so that a scenario
+runner can wait until the recorder holds the last state before it stops anything.
+
 All logic is in :class:`kcs_sim.simulator_core.SimulatorCore`; this file converts.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -27,6 +33,7 @@ from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from kcs_sim import constants as c
 from kcs_sim import messages as m
@@ -140,6 +147,7 @@ class SimulatorNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
+        self._published = None   # (step, stamp_ns) of the last state published
         self._create_topics(p)
         self._path_end_logged = False
 
@@ -184,6 +192,7 @@ class SimulatorNode(Node):
         self._sub_sea = self.create_subscription(SeaState, m.relative(m.TOPIC_SEA_STATE),
                                                  self._on_sea_state, QOS_LATCHED)
         self.create_service(Reset, '~/reset', self._on_reset)
+        self.create_service(Trigger, '~/status', self._on_status_request)
         for topic in [p['finished_topic']] if p['finished_topic'] else m.STATUS_TOPICS:
             # The defaults are node-relative (this ship's namespace); a name given is as given.
             self.create_subscription(GuidanceStatus,
@@ -214,13 +223,17 @@ class SimulatorNode(Node):
         t = core.time_s
         if self.pub_clock is not None:
             self.pub_clock.publish(m.clock_msg(t))
-        self.pub_state.publish(m.ship_state_msg(
+        state = m.ship_state_msg(
             core.state_nd, step=core.step_index, time_s=t,
             rudder_command_rad=core.last_applied.rudder_command_rad,
             controller=core.last_applied.source, rejected_commands=core.rejected_commands,
             command_timeouts=core.command_timeouts, wind_speed_mps=core.wind_speed_mps
             if core.wind_enabled else 0.0, wind_from_rad=core.wind_from_rad,
-            current_speed_mps=core.current_speed_mps, current_to_rad=core.current_to_rad))
+            current_speed_mps=core.current_speed_mps, current_to_rad=core.current_to_rad)
+        self.pub_state.publish(state)
+        # Counted once published: a signal between the core's step and this publish must not
+        # make the node report a state that nobody could receive.
+        self._published = (core.step_index, m.stamp_to_ns(state.header.stamp))
         if self.pub_odom is not None:
             self.pub_odom.publish(m.odometry_msg(core.state_nd, t))
         self._wait_start = time.monotonic()
@@ -403,10 +416,20 @@ class SimulatorNode(Node):
         self.get_logger().info(f'reset: {response.message}')
         return response
 
+    def status(self) -> dict:
+        """What ``~/status`` answers: the last state published, halted or not, the controller."""
+        step, stamp_ns = self._published if self._published is not None else (None, None)
+        return {'step': step, 'stamp_ns': stamp_ns, 'halted': self._halted,
+                'controller': self.core.controller}
+
+    def _on_status_request(self, request, response):
+        response.success, response.message = True, json.dumps(self.status())
+        return response
+
     def close(self) -> None:
         """At shutdown (run_node): one line with the step count, which run_scenario reads."""
-        self.get_logger().info(f'{STEPS_LINE} {self.core.step_index} '
-                               f'(states 0..{self.core.step_index} published)')
+        step = self._published[0] if self._published is not None else 0
+        self.get_logger().info(f'{STEPS_LINE} {step} (states 0..{step} published)')
 
     def _check_parameters(self, params):
         """on-set: the common validation, then a swap only to a controller that is heard."""
