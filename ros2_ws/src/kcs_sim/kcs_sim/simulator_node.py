@@ -31,6 +31,7 @@ import time
 from kcs_interfaces.msg import GuidanceStatus, RudderCommand, SeaState, ShipState, Wind
 from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
@@ -123,6 +124,9 @@ PARAMS = [
 
 #: Opening of the simulator's last log line: `simulator stopped at step K`.
 STEPS_LINE = 'simulator stopped at step'
+#: at_path_end=stop: how long the node waits for each publisher's subscribers to acknowledge
+#: the last messages before it ends [s].
+STOP_ACK_TIMEOUT_S = 10.0
 
 
 class SimulatorNode(Node):
@@ -374,8 +378,22 @@ class SimulatorNode(Node):
         if end != 'continue':
             self._halted = True
         if end == 'stop':
-            # A moment for the last states to reach their reliable subscribers, then end.
-            self.create_timer(1.0, lambda: self.context.try_shutdown())
+            # Back to the spin first (this callback returns), then end once the last states
+            # reached their reliable subscribers.
+            self._stop_timer = self.create_timer(0.05, self._end_when_delivered)
+
+    def _end_when_delivered(self) -> None:
+        """at_path_end=stop: end the node once every reliable subscriber (a recorder)
+        acknowledged what was published, at most STOP_ACK_TIMEOUT_S [s] a publisher: the
+        writers go with the node, and a state not yet acknowledged then would be lost."""
+        self._stop_timer.cancel()
+        for pub in (self.pub_state, self.pub_clock, self.pub_odom):
+            if pub is not None and not pub.wait_for_all_acked(Duration(
+                    seconds=STOP_ACK_TIMEOUT_S)):
+                self.get_logger().warning(f'{pub.topic_name}: not every subscriber '
+                                          f'acknowledged the last messages in '
+                                          f'{STOP_ACK_TIMEOUT_S:g} s; ending anyway')
+        self.context.try_shutdown()
 
     def _on_sea_state(self, msg: SeaState) -> None:
         try:
