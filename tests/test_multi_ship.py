@@ -132,15 +132,15 @@ def test_two_namespaced_ships_in_one_graph_equal_their_in_process_runs(node_proc
 
 def _assert_ship1_bag(ros_node, recorder, bag, states, ref, k_end):
     """Ship 1's recorder wrote every state of its own ship under /kcs/state, none of ship 2."""
+    from test_recorder import recorder_has
+
     from kcs_recording import bag_io
     from kcs_sim import messages as m
 
     last_step = max(s.step for s in states)
     last_ns = m.stamp_to_ns(next(s for s in states if s.step == last_step).header.stamp)
-    assert roskit.wait_until(lambda: (roskit.trigger_json(ros_node, '/ship1/recorder/status')
-                                      or {'topics': {}})['topics'].get(
-        m.TOPIC_STATE, {}).get('last_stamp_ns') == last_ns, 60,
-        executor=ros_node.executor_), recorder.output()[-1500:]
+    assert recorder_has(ros_node, m.TOPIC_STATE, last_ns, 60,
+                        service='/ship1/recorder/status'), recorder.output()[-1500:]
     assert recorder.stop() == 0, recorder.output()[-1500:]
     run = bag_io.read_run(bag)
     assert m.TOPIC_STATE in run.topic_types and m.TOPIC_GUIDANCE in run.topic_types

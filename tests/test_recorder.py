@@ -93,20 +93,22 @@ class GatedController:
         return self.seen[-1].step if self.seen else -1
 
 
-def recorder_status(node, timeout_s: float = 10.0) -> dict:
-    """The recorder's ``~/status`` answer (JSON) through std_srvs/Trigger."""
-    status = roskit.trigger_json(node, '/recorder/status', timeout_s)
-    assert status is not None, 'no answer from /recorder/status'
+def recorder_status(node, timeout_s: float = 10.0, service: str = '/recorder/status') -> dict:
+    """The recorder's ``~/status`` answer (JSON) through std_srvs/Trigger (``service``: a
+    namespaced recorder's, '/ship1/recorder/status')."""
+    status = roskit.trigger_json(node, service, timeout_s)
+    assert status is not None, f'no answer from {service}'
     return status
 
 
-def wait_recorder(node, predicate, timeout_s: float = 20.0) -> bool:
+def wait_recorder(node, predicate, timeout_s: float = 20.0,
+                  service: str = '/recorder/status') -> bool:
     """Ask the recorder's status until ``predicate(status)`` holds; False on timeout."""
     import time
 
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if predicate(recorder_status(node)):
+        if predicate(recorder_status(node, service=service)):
             return True
         roskit.wait_until(lambda: False, 0.05, executor=node.executor_)   # spin between asks
     return False
@@ -128,13 +130,14 @@ def recorder_recorded(node, topics, timeout_s: float = 20.0) -> bool:
         st['topics'].get(t, {}).get('count', 0) >= 1 for t in topics), timeout_s)
 
 
-def recorder_has(node, topic: str, stamp_ns: int, timeout_s: float = 20.0) -> bool:
+def recorder_has(node, topic: str, stamp_ns: int, timeout_s: float = 20.0,
+                 service: str = '/recorder/status') -> bool:
     """Wait until the last message the recorder wrote on ``topic`` is stamped ``stamp_ns``.
 
     Reliable delivery is in order: then it has every message published on ``topic`` before.
     """
     return wait_recorder(node, lambda st: st['topics'].get(topic, {}).get('last_stamp_ns')
-                         == stamp_ns, timeout_s)
+                         == stamp_ns, timeout_s, service)
 
 
 def _read_all(bag: Path):
