@@ -1,6 +1,6 @@
 """run_scenario's own logic without a graph: scenarios a controller would refuse, a node's own
 error instead of a retry, the simulator's step count, the recording confirmed up to the
-simulator's last state."""
+simulator's last state (the simulator halted first where the run would sail on)."""
 from __future__ import annotations
 
 import pytest
@@ -87,6 +87,14 @@ class FakeMonitor:
         self.last_status.header.stamp = Time(sec=status_ns // 10**9, nanosec=status_ns % 10**9)
         self.simulator = simulator
         self.asked = []       # (topic, stamp_ns) the recorder was asked to hold
+        self.halts = 0        # halt_simulator calls
+        self.halt_accepted = True
+
+    def halt_simulator(self):
+        self.halts += 1
+        if self.halt_accepted and self.simulator is not None:
+            self.simulator = dict(self.simulator, halted=True)
+        return self.halt_accepted
 
     def wait_status(self, node, predicate, timeout_s=10.0):
         assert node == 'simulator'
@@ -130,3 +138,93 @@ def test_a_simulator_that_never_says_halted_is_reported_and_the_status_stamp_kep
     _confirm_recording(monitor, {'recorder': None, 'simulator': None}, logged.append,
                        halted=False)
     assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
+
+
+@pytest.mark.parametrize('reason,swap,halts', [('finished', False, 0), ('finished', True, 1),
+                                               ('time_limit', False, 0), ('time_limit', True, 0)])
+def test_a_run_that_would_sail_on_is_halted_before_its_last_state_is_confirmed(reason, swap,
+                                                                               halts):
+    """A finished swap run (at_path_end continue): the runner halts the simulator, then
+    waits for its last state in the bag, as for a finished run or one at its time limit
+    (max_steps), which halt by themselves and are not asked to."""
+    from kcs_bringup.scenario_runner import _end_run
+    from kcs_sim import messages as m
+
+    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': halts == 0})
+    logged = []
+    _end_run(monitor, {'recorder': None, 'simulator': None}, reason, swap, logged.append)
+    assert monitor.halts == halts and not logged
+    assert monitor.asked == [(m.TOPIC_STATE, 9_000), (m.TOPIC_GUIDANCE, 7_000)]
+
+
+def test_a_stalled_run_is_not_halted_and_a_refused_halt_is_reported():
+    from kcs_bringup.scenario_runner import _end_run
+    from kcs_sim import messages as m
+
+    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': False})
+    logged = []
+    _end_run(monitor, {'recorder': None, 'simulator': None}, 'stalled', False, logged.append)
+    assert monitor.halts == 0 and not logged
+    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
+    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': False})
+    monitor.halt_accepted = False
+    _end_run(monitor, {'recorder': None, 'simulator': None}, 'finished', True, logged.append)
+    assert monitor.halts == 1 and len(logged) == 1 and 'did not accept max_steps' in logged[0]
+    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
+
+
+class SwapMonitor:
+    """A running graph as `_watch` sees it: statuses of step ``step`` (advancing one a spin),
+    a simulator that refuses the swap ``refusals`` times (the new controller not heard yet),
+    then finishes the path at ``finish_at``."""
+
+    def __init__(self, refusals: int, finish_at: int = 40):
+        from kcs_interfaces.msg import GuidanceStatus
+
+        self.controller, self.refusals, self.finish_at = 'pd', refusals, finish_at
+        self.asked, self.count, self.finished = [], 0, False
+        self.last_status = GuidanceStatus(step=0)
+
+    def missing_nodes(self, names):
+        return []
+
+    def spin_for(self, seconds):
+        self.count += 1
+        self.last_status.step = self.count
+        self.finished = self.count >= self.finish_at
+
+    def sim_time_s(self):
+        return 5.0 * self.last_status.step
+
+    def set_controller(self, name):
+        self.asked.append(self.last_status.step)
+        if len(self.asked) <= self.refusals:
+            return False, "no controller publishes under 'ddpg' (sources heard: 'pd')"
+        self.controller = name
+        return True, ''
+
+
+class LiveProcess:
+    def alive(self):
+        return True
+
+
+def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason(monkeypatch):
+    import kcs_bringup.scenario_runner as runner
+
+    from types import SimpleNamespace
+
+    # The runner's clock only: 1 s a call.
+    monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
+    monitor = SwapMonitor(refusals=2)
+    reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
+                                   (50.0, 'pd', 'ddpg'), lambda *a: None)
+    assert reason == 'finished' and record['to'] == 'ddpg' and monitor.controller == 'ddpg'
+    assert len(monitor.asked) == 3 and monitor.asked[0] == 10   # from t = 50 s: step 10 on
+    # Still refused after SWAP_TIMEOUT_S: the run ends with the simulator's reason.
+    monitor = SwapMonitor(refusals=10**6, finish_at=10**6)
+    with pytest.raises(RuntimeError, match=r"could not swap the controller to 'ddpg' in 30 s: "
+                                           r'no controller publishes'):
+        runner._watch(monitor, {'simulator': LiveProcess()}, 10**6, 1e9,
+                      (50.0, 'pd', 'ddpg'), lambda *a: None)
+    assert runner.SWAP_TIMEOUT_S == 30.0 and 5 < len(monitor.asked) < 40

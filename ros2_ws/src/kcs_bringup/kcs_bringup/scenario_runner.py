@@ -23,13 +23,14 @@ any other (docs/architecture.md, "Several ships"). Without it, the root namespac
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import yaml
 
@@ -37,7 +38,7 @@ from kcs_guidance.paths import ScenarioError, check_acceptance, load_scenario
 from kcs_sim import constants as c
 from kcs_sim import messages as m
 from kcs_sim.config_io import quote
-from kcs_sim.simulator_node import STEPS_LINE
+from kcs_sim.simulator_node import STEP_PERIOD_S, STEPS_LINE
 from kcs_sim.messages import STATUS_TOPIC_OF as STATUS_TOPICS
 from kcs_sim.sea import parameters_of
 from kcs_bringup.processes import NodeProcess, dds_environment
@@ -82,9 +83,11 @@ def namespace_ros_args(namespace: str) -> List[str]:
 
 def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
                 speed_up: float = 1.0, extra_controllers: bool = False,
-                agent_model: Optional[str] = None, namespace: str = '') -> List[tuple]:
+                agent_model: Optional[str] = None, namespace: str = '',
+                max_steps: int = 0) -> List[tuple]:
     """(package, executable, params) of every node of one run (in ``namespace``: the
-    simulator's finished topic is the namespace's)."""
+    simulator's finished topic is the namespace's; ``max_steps``: the simulator halts at that
+    step, 0 = never)."""
     sim = {
         'initial_x_north_m': scenario.start_x_L * c.L_M,
         'initial_y_east_m': scenario.start_y_L * c.L_M,
@@ -93,6 +96,8 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         'mode': mode, 'speed_up': float(speed_up), 'controller': controller,
         'require_wind': not scenario.is_calm,
     }
+    if max_steps:
+        sim['max_steps'] = int(max_steps)
     nodes = [('kcs_recording', 'recorder', {'output': str(out)}),
              # The start is the simulator's parameters above: the path node leaves it alone.
              ('kcs_guidance', 'path', {'scenario': scenario.source
@@ -181,26 +186,43 @@ class Monitor:
         s = self.last_status
         return 0.0 if s is None else m.stamp_to_seconds(s.header.stamp)
 
-    def set_controller(self, name: str) -> bool:
-        """Swap the simulator's controller through its parameter service."""
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    def _set_simulator_parameter(self, name: str, value) -> Tuple[bool, str]:
+        """Set one parameter of the graph's simulator (its parameter service, as ``ros2 param
+        set`` does): (accepted within 5 s, the simulator's reason if not)."""
+        from rcl_interfaces.msg import Parameter
         from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter as RclpyParameter
 
         client = self.node.create_client(SetParameters,
                                          self.namespace + '/simulator/set_parameters')
-        if not client.wait_for_service(timeout_sec=5.0):
-            return False
-        value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=name)
-        future = client.call_async(SetParameters.Request(
-            parameters=[Parameter(name='controller', value=value)]))
-        end = time.monotonic() + 5.0
-        while not future.done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-        ok = future.done() and future.result().results[0].successful
+        try:
+            if not client.wait_for_service(timeout_sec=5.0):
+                return False, 'no parameter service in 5 s'
+            future = client.call_async(SetParameters.Request(parameters=[Parameter(
+                name=name, value=RclpyParameter(name, value=value).get_parameter_value())]))
+            end = time.monotonic() + 5.0
+            while not future.done() and time.monotonic() < end:
+                self.executor.spin_once(timeout_sec=0.02)
+            if not future.done() or future.result() is None:
+                return False, 'no answer in 5 s'
+            result = future.result().results[0]
+            return bool(result.successful), result.reason
+        finally:
+            self.node.destroy_client(client)
+
+    def set_controller(self, name: str) -> Tuple[bool, str]:
+        """Swap the simulator's controller through its parameter service: (done, why not)."""
+        ok, why = self._set_simulator_parameter('controller', name)
         if ok:
             self.controller = name
             self.finished = bool(getattr(self.statuses.get(name), 'finished', False))
-        return ok
+        return ok, why
+
+    def halt_simulator(self) -> bool:
+        """Stop the simulator advancing now: its ``max_steps`` set to the last step seen
+        (at or below its own, so it halts before the parameter service answers)."""
+        step = self.last_status.step if self.last_status is not None else 0
+        return self._set_simulator_parameter('max_steps', max(1, int(step)))[0]
 
     def wait_status(self, node: str, predicate, timeout_s: float = 10.0) -> Optional[dict]:
         """Ask the graph's ``node`` for its ``~/status`` (std_srvs/Trigger, JSON) until
@@ -342,7 +364,8 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     """One attempt of :func:`run_scenario` (no retry); the caller writes ``run.yaml``.
 
     Steps: check the scenario against the controllers, start the graph, watch it until the
-    path is finished, the time limit, or a stall, have the recording confirmed, stop the nodes
+    path is finished, the time limit, or a stall, halt the simulator and have the recording
+    confirmed up to its last state (:func:`_end_run`), stop the nodes
     (the simulator first, the recorder last), and summarise (``steps``: the simulator's).
     ``namespace`` ('/ship1', '' for the root): the graph's, see :func:`namespace_of`.
     """
@@ -353,15 +376,17 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     swap = swap_to is not None and swap_at_s is not None
     check_scenario_for(scenario, {controller, swap_to} - {None} if swap else {controller},
                        agent_model)
+    if time_limit_s is None:
+        # Generous: the path length at design speed, three times over, plus 10 minutes.
+        time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
+    limit_steps = time_limit_steps(time_limit_s)
     out = Path(out)
     if out.exists():
         raise FileExistsError(f'{out} exists: choose another --out or remove it')
     out.parent.mkdir(parents=True, exist_ok=True)
-    if time_limit_s is None:
-        # Generous: the path length at design speed, three times over, plus 10 minutes.
-        time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
-                        extra_controllers=swap, agent_model=agent_model, namespace=namespace)
+                        extra_controllers=swap, agent_model=agent_model, namespace=namespace,
+                        max_steps=limit_steps)
     log_dir = Path(os.environ.get('KCS_LOG_DIR', out.parent / 'logs')) / out.name
     monitor = Monitor(controller, namespace)
     procs: Dict[str, NodeProcess] = {}
@@ -370,12 +395,10 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         for package, exe, params in nodes:
             procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir,
                                      ros_args=namespace_ros_args(namespace))
-        reason, swap_record = _watch(monitor, procs, time_limit_s, stall_timeout_s,
+        reason, swap_record = _watch(monitor, procs, limit_steps, stall_timeout_s,
                                      (swap_at_s, controller, swap_to) if swap else None, log)
         wall = time.monotonic() - wall0
-        # A swap run sails on past the path end (graph_nodes): only a halted simulator has a
-        # last state to wait for.
-        _confirm_recording(monitor, procs, log, halted=reason == 'finished' and not swap)
+        _end_run(monitor, procs, reason, swap, log)
     finally:
         _stop_graph(procs)
         monitor.close()
@@ -393,10 +416,27 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
 #: the 15 s stall clock, counted from the first process start, ended a run in the soak.
 START_TIMEOUT_S = 180.0
 
+#: Wall seconds a swap the simulator refuses (the new controller not heard yet) is asked again.
+SWAP_TIMEOUT_S = 30.0
 
-def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
+
+def time_limit_steps(time_limit_s: float) -> int:
+    """The step at which a run of ``time_limit_s`` simulated seconds ends: the first whose
+    time is at or past the limit (the simulator's ``max_steps``, at least 1)."""
+    if not (time_limit_s > 0.0 and math.isfinite(time_limit_s)):
+        raise ValueError(f'time limit must be a positive number of seconds, got {time_limit_s!r}')
+    # 1e-9: a limit of exactly k steps (k * STEP_PERIOD_S) is k, not k + 1.
+    return max(1, min(10**9, math.ceil(time_limit_s / STEP_PERIOD_S - 1e-9)))
+
+
+def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
            stall_timeout_s: float, swap: Optional[tuple], log) -> tuple:
     """Spin the monitor until finished / time limit / stall: (end reason, swap record).
+
+    The time limit is the simulator's own (``max_steps`` = ``limit_steps``, set at its
+    start): it halts there, exactly, and the run ends once the controller's status of that
+    step arrives (a limit watched here on the clock was passed by hundreds of steps in
+    lockstep before the runner saw it).
 
     The stall clock (``stall_timeout_s`` without a new state) runs once every node of the
     graph is visible to the monitor; until then only ``START_TIMEOUT_S`` applies.
@@ -404,7 +444,7 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
     last_count = 0
     t0 = last_change = time.monotonic()
     waiting_for, next_look = list(procs), 0.0
-    swap_record = None
+    swap_record, swap_refused_at, swap_retry_at = None, None, 0.0
     while True:
         monitor.spin_for(0.05)
         now = time.monotonic()
@@ -419,15 +459,24 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
                 raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
                                    + proc.output()[-2000:])
         t = monitor.sim_time_s()
-        if swap is not None and swap_record is None and t >= swap[0]:  # (at_s, from, to)
+        if swap is not None and swap_record is None and t >= swap[0] \
+                and now >= swap_retry_at:                       # swap: (at_s, from, to)
             at_s, from_name, to_name = swap
-            if not monitor.set_controller(to_name):
-                raise RuntimeError(f'could not swap the controller to {to_name!r}')
-            swap_record = {'at_time_s': t, 'from': from_name, 'to': to_name}
-            log(f'  swap {from_name} -> {to_name} requested at t = {t:.1f} s')
+            done, why = monitor.set_controller(to_name)
+            if done:
+                swap_record = {'at_time_s': t, 'from': from_name, 'to': to_name}
+                log(f'  swap {from_name} -> {to_name} requested at t = {t:.1f} s')
+            else:
+                # Refused while the new controller was not heard yet (an agent still loading
+                # its network under load): asked again until SWAP_TIMEOUT_S has passed.
+                swap_refused_at = now if swap_refused_at is None else swap_refused_at
+                if now - swap_refused_at > SWAP_TIMEOUT_S:
+                    raise RuntimeError(f'could not swap the controller to {to_name!r} in '
+                                       f'{SWAP_TIMEOUT_S:g} s: {why}')
+                swap_retry_at = now + 0.2
         if monitor.finished:
             return 'finished', swap_record
-        if t >= time_limit_s:
+        if monitor.last_status is not None and monitor.last_status.step >= limit_steps:
             return 'time_limit', swap_record
         if monitor.count != last_count:
             last_count, last_change = monitor.count, time.monotonic()
@@ -439,14 +488,35 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], time_limit_s: float,
 HALT_TIMEOUT_S = 30.0
 
 
+def _end_run(monitor: Monitor, procs: Dict[str, NodeProcess], reason: str, swap: bool,
+             log) -> None:
+    """Bring the run to a halt and have its recording confirmed, before anything stops.
+
+    A finished run halts by itself (``at_path_end`` hold), and so does one at its time limit
+    (``max_steps``, :func:`graph_nodes`). A swap run sails on past the path end: the runner
+    halts its simulator (``max_steps`` set at run time), so that it too has a last state the
+    recorder must hold (stopping a running simulator could lose its last state before it
+    reached the recorder). A stalled graph is not asked: its recording is confirmed up to the
+    last status.
+    """
+    halted = reason in ('finished', 'time_limit')
+    if swap and reason == 'finished' and 'simulator' in procs:
+        if not monitor.halt_simulator():
+            log('  warning: the simulator did not accept max_steps (halt); the recording is '
+                'confirmed up to the last status only')
+            halted = False
+    _confirm_recording(monitor, procs, log, halted=halted)
+
+
 def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
                        halted: bool) -> None:
     """Before anything stops: the recording must hold the run up to its last state.
 
-    The last status is the controller's finished one. With ``halted`` (the simulator stops
-    advancing at the path end) the last state is the simulator's own (``~/status``): it may
-    have taken one more step before the finished status reached it, and stopping it before
-    that state reached the recorder lost it (CI: a bag one state short, three runs at once).
+    The last status is the controller's (finished, unless the run ended otherwise). With
+    ``halted`` (the simulator stopped advancing, at the path end or by :func:`_end_run`) the
+    last state is the simulator's own (``~/status``): it may have taken more steps before it
+    halted, and stopping it before that state reached the recorder lost it (CI: a bag one
+    state short, three runs at once).
     """
     if monitor.last_status is None or 'recorder' not in procs:
         return
@@ -507,7 +577,8 @@ def main(argv=None) -> int:
     parser.add_argument('--speed-up', type=float, default=20.0,
                         help='real-time mode: simulated seconds per wall second')
     parser.add_argument('--time-limit-s', type=float, default=None,
-                        help='simulated seconds before giving up (default: from path length)')
+                        help='simulated seconds before giving up: the simulator halts at the '
+                             'first step at or past it (default: from the path length)')
     parser.add_argument('--swap-at-s', type=float, default=None,
                         help='swap the controller at this simulated time [s]')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)

@@ -18,7 +18,10 @@ Modes:
 `~/status` (std_srvs/Trigger) answers with JSON: the last state published (`step`,
 `stamp_ns`), whether the node has stopped advancing (`halted`: the path end under `hold` or
 `stop`, `max_steps`, the model domain left) and the active controller, so that a scenario
-runner can wait until the recorder holds the last state before it stops anything.
+runner can wait until the recorder holds the last state before it stops anything. Setting
+`max_steps` at run time to the current step or below halts the node at once: the runner ends
+a swap run, which sails on past the path end, that way (its time limit is `max_steps` from
+the start).
 
 All logic is in :class:`kcs_sim.simulator_core.SimulatorCore`; this file converts.
 """
@@ -116,7 +119,9 @@ PARAMS = [
               read_only=True),
     ParamSpec('fault_freeze_at_step', -1, 'Fault injection: from this step on no command '
               'arrives, a frozen controller (-1 = never)', -1, 10**9, read_only=True),
-    ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit)', 0, 10**9),
+    ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit; set at '
+              'run time at or below the current step: halt now, as run_scenario ends a swap '
+              'run)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
               '(`param set` false: stops from the next step; true: resumes)'),
 ]
@@ -476,6 +481,13 @@ class SimulatorNode(Node):
                 self.core.wind_enabled = prm.value
             elif prm.name == 'hold_limit_steps':
                 self.core.hold_limit_steps = prm.value
+            elif prm.name == 'max_steps' and prm.value and not self._halted \
+                    and self.core.step_index >= prm.value:
+                # Halted before the parameter service answers (one executor): whoever set it
+                # may at once ask ~/status for the last state and find it final.
+                self._halted = True
+                self.get_logger().info(f'max_steps={prm.value} set at step '
+                                       f'{self.core.step_index}: no further steps')
             elif prm.name == 'publish_odom' and prm.value != (self.pub_odom is not None):
                 self._set_odom(prm.value)
             elif prm.name == 'speed_up' and self._p['mode'] == 'realtime':

@@ -1,0 +1,94 @@
+"""`run_scenario` runs that would sail on past their end, through the graph.
+
+A swap run (real time, PD-ILOS -> DDPG part way, `at_path_end=continue`): the runner halts the
+simulator (`max_steps` set at run time, which its log says), then waits for its last state in
+the bag. A time-limited run (lockstep): the simulator halts at the limit's step itself (`max_steps` set
+at its start). Each bag must hold every state 0..steps, one per step, where the simulator's
+own count says; before, these runs were stopped with the simulator running, and a state not
+yet delivered could be lost. The swap run's record must show the swap (PD before, DDPG
+after); the time-limited run must end at its limit, not hundreds of steps past it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+SWAP_SCENARIO = 'quadrant_1'      # about 55 steps under PD-ILOS
+SWAP_SPEED_UP = 50.0              # 0.11 s of wall time a step: about 6 s for the path
+#: Long enough (hundreds of steps) that the lockstep run cannot finish before the runner,
+#: which looks at the time every 50 ms, sees the limit.
+LIMIT_SCENARIO = 'ellipse_calm'
+
+
+def _run(tmp_path: Path, monkeypatch, name: str, scenario: str, **kwargs):
+    from kcs_bringup.scenario_runner import run_scenario
+    from kcs_recording import bag_io
+
+    monkeypatch.setenv('KCS_LOG_DIR', str(tmp_path / 'logs'))
+    said = []
+    summary = run_scenario(scenario, 'pd', tmp_path / name, attempts=1, log=said.append,
+                           **kwargs)
+    logs = sorted((tmp_path / 'logs' / name).glob('simulator-*.log'))
+    assert logs, list((tmp_path / 'logs').rglob('*'))
+    sim_log = logs[-1].read_text(errors='replace')
+    assert not [s for s in said if 'warning' in s], said
+    run = bag_io.read_run(tmp_path / name)
+    # Every state the simulator counted is in the bag, one per step.
+    n = summary['steps'] + 1
+    assert run.state.step.tolist() == list(range(n)), (len(run.state), n, summary)
+    return summary, run, sim_log
+
+
+def _step_s() -> float:
+    """The simulator's step, the paper's 0.3 L/U [s]."""
+    from kcs_sim.simulator_node import STEP_PERIOD_S
+    return STEP_PERIOD_S
+
+
+def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatch):
+    """In real time (as the demo's swap run; in lockstep the ship runs ahead of the runner and
+    may finish before the swap), PD-ILOS -> DDPG at step 20 of about 55."""
+    summary, run, sim_log = _run(tmp_path, monkeypatch, 'swap', SWAP_SCENARIO, mode='realtime',
+                                 speed_up=SWAP_SPEED_UP, swap_at_s=20 * _step_s(),
+                                 swap_to='ddpg')
+    assert summary['completed'] and summary['end_reason'] == 'finished', summary
+    assert summary['controller'] == 'pd->ddpg' and summary['swap']['at_step'] >= 20, summary
+    assert 'set at step' in sim_log, sim_log[-2000:]
+    at = summary['swap']['at_step']
+    # State k + 1 names the source of the command applied at step k (compare.controller_swaps).
+    steering = [str(name) for name in run.state.controller[1:]]
+    assert set(steering[:at]) == {'pd'} and set(steering[at:]) == {'ddpg'}, (at, steering)
+    print(f"\nswap requested at step 20, applied at step {at}; halted at step "
+          f"{summary['steps']}, {len(run.state)} states recorded")
+
+
+def test_a_time_limited_run_halts_at_its_limit_and_its_bag_holds_every_state(tmp_path,
+                                                                              monkeypatch):
+    """The limit is the simulator's max_steps: it halts at the first step at or past it,
+    exactly (watched on the clock, the limit of 15 steps was passed by 225 in lockstep)."""
+    from kcs_bringup.scenario_runner import time_limit_steps
+
+    limit_s = 15 * _step_s()
+    assert time_limit_steps(limit_s) == 15 and time_limit_steps(limit_s + 1.0) == 16
+    summary, run, sim_log = _run(tmp_path, monkeypatch, 'limited', LIMIT_SCENARIO,
+                                 time_limit_s=limit_s)
+    assert not summary['completed'] and summary['end_reason'] == 'time_limit', summary
+    assert summary['steps'] == 15 and 'max_steps=15 reached' in sim_log, \
+        (summary, sim_log[-2000:])
+    # Times travel as stamps, whole nanoseconds.
+    assert run.state.time_s[-1] == pytest.approx(limit_s, abs=1e-9)
+    assert summary['sim_time_s'] == pytest.approx(limit_s, abs=1e-9)
+
+
+@pytest.mark.parametrize('bad', [0.0, -5.0, float('nan'), float('inf')])
+def test_a_bad_time_limit_is_refused_before_anything_starts(tmp_path, capsys, bad):
+    from kcs_bringup.scenario_runner import main
+
+    out = tmp_path / 'run'
+    assert main(['--scenario', 'quadrant_1', '--out', str(out), '--time-limit-s', str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert 'time limit must be a positive number of seconds' in err and 'Traceback' not in err
+    assert not out.exists() and not (tmp_path / 'logs').exists()
