@@ -228,3 +228,26 @@ def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason
         runner._watch(monitor, {'simulator': LiveProcess()}, 10**6, 1e9,
                       (50.0, 'pd', 'ddpg'), lambda *a: None)
     assert runner.SWAP_TIMEOUT_S == 30.0 and 5 < len(monitor.asked) < 40
+
+
+@pytest.mark.parametrize('swap_at_s,not_done', [
+    (50.0, "refused by the simulator: no controller publishes under 'ddpg'"),
+    (10**6, 'the run ended before the swap time')])
+def test_a_swap_the_run_ended_before_is_reported_as_not_done(monkeypatch, swap_at_s, not_done):
+    """A lockstep ship can finish before a new controller is heard (seen: 4 of 5 lockstep runs
+    swapping to DDPG at step 20 of quadrant_1): the record says so, with the reason."""
+    from types import SimpleNamespace
+
+    import kcs_bringup.scenario_runner as runner
+
+    monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
+    monitor = SwapMonitor(refusals=10**6, finish_at=20)
+    reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
+                                   (swap_at_s, 'pd', 'ddpg'), lambda *a: None)
+    assert reason == 'finished' and monitor.controller == 'pd'
+    assert record['not_done'].startswith(not_done), record
+    assert (record['requested_at_time_s'], record['from'], record['to']) == (swap_at_s, 'pd',
+                                                                             'ddpg')
+    # Without a swap asked for, there is no record at all.
+    assert runner._watch(SwapMonitor(0, finish_at=3), {}, 1000, 1e9, None, print) == \
+        ('finished', None)

@@ -85,6 +85,8 @@ def run_realtime_swap(out: Path, speed_up: float) -> None:
     if 'swap' in s:
         _say(f"[demo] {name}: swap PD-ILOS -> DDPG at step {s['swap'].get('at_step', '?')}, "
              f"t = {s['swap']['at_time_s']:.1f} s (from the recording)")
+    elif 'swap_not_done' in s:
+        _say(f"[demo] {name}: no swap was made ({s['swap_not_done']['not_done']})")
     _say(f"[demo] {name}: {'completed' if s['completed'] else s['end_reason']}, "
          f"wall {s['wall_time_s']:.1f} s, real-time factor {s['real_time_factor']:.0f}x")
 

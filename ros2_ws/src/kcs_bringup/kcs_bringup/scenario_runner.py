@@ -405,7 +405,13 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
     if namespace:
         summary['namespace'] = namespace
-    if swap_record is not None:
+    if swap_record is not None and 'not_done' in swap_record:
+        # Asked for and never made (the path ended first, or the new controller was not heard
+        # in time): said, so that the run is not mistaken for a swap run or a plain one.
+        summary['swap_not_done'] = swap_record
+        log(f"  warning: the swap to {swap_to!r} requested at t = {swap_at_s:.1f} s was not "
+            f"made: {swap_record['not_done']}")
+    elif swap_record is not None:
         summary['swap'] = swap_record
         summary['controller'] = f'{controller}->{swap_to}'
     return summary
@@ -429,9 +435,47 @@ def time_limit_steps(time_limit_s: float) -> int:
     return max(1, min(10**9, math.ceil(time_limit_s / STEP_PERIOD_S - 1e-9)))
 
 
+class _Swap:
+    """A controller swap asked for at ``at_s`` [s] simulated time, from ``from_name`` to
+    ``to_name``: made once the time has come, asked again while the simulator refuses it (the
+    new controller not heard yet: an agent still loading its network under load) until
+    ``SWAP_TIMEOUT_S`` has passed, then a RuntimeError with the simulator's reason."""
+
+    def __init__(self, at_s: float, from_name: str, to_name: str):
+        self.at_s, self.from_name, self.to_name = at_s, from_name, to_name
+        self.record: Optional[dict] = None
+        self.refusal = 'the run ended before the swap time'
+        self._refused_at: Optional[float] = None
+        self._retry_at = 0.0
+
+    def poll(self, monitor: Monitor, t: float, now: float, log) -> None:
+        """At simulated time ``t`` [s] and wall time ``now`` [s]: make the swap if due."""
+        if self.record is not None or t < self.at_s or now < self._retry_at:
+            return
+        done, why = monitor.set_controller(self.to_name)
+        if done:
+            self.record = {'at_time_s': t, 'from': self.from_name, 'to': self.to_name}
+            log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s')
+            return
+        self.refusal = f'refused by the simulator: {why}'
+        self._refused_at = now if self._refused_at is None else self._refused_at
+        if now - self._refused_at > SWAP_TIMEOUT_S:
+            raise RuntimeError(f'could not swap the controller to {self.to_name!r} in '
+                               f'{SWAP_TIMEOUT_S:g} s: {why}')
+        self._retry_at = now + 0.2
+
+    def outcome(self) -> dict:
+        """The swap record, or what was asked for with ``not_done``: why it was not made."""
+        return self.record if self.record is not None else {
+            'requested_at_time_s': self.at_s, 'from': self.from_name, 'to': self.to_name,
+            'not_done': self.refusal}
+
+
 def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
            stall_timeout_s: float, swap: Optional[tuple], log) -> tuple:
-    """Spin the monitor until finished / time limit / stall: (end reason, swap record).
+    """Spin the monitor until finished / time limit / stall: (end reason, swap record; with
+    ``not_done``, the reason, where a swap (at_s, from, to) was asked for and the run ended
+    before it was made; None without a swap).
 
     The time limit is the simulator's own (``max_steps`` = ``limit_steps``, set at its
     start): it halts there, exactly, and the run ends once the controller's status of that
@@ -444,7 +488,11 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
     last_count = 0
     t0 = last_change = time.monotonic()
     waiting_for, next_look = list(procs), 0.0
-    swap_record, swap_refused_at, swap_retry_at = None, None, 0.0
+    pending = _Swap(*swap) if swap is not None else None
+
+    def ended(reason: str) -> tuple:
+        return reason, pending.outcome() if pending is not None else None
+
     while True:
         monitor.spin_for(0.05)
         now = time.monotonic()
@@ -453,35 +501,21 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
             last_change = now
             if waiting_for and now - t0 > START_TIMEOUT_S:
                 log(f'  nodes not in the graph after {START_TIMEOUT_S:g} s: {waiting_for}')
-                return 'stalled', swap_record
+                return ended('stalled')
         for name, proc in procs.items():
             if not proc.alive():
                 raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
                                    + proc.output()[-2000:])
-        t = monitor.sim_time_s()
-        if swap is not None and swap_record is None and t >= swap[0] \
-                and now >= swap_retry_at:                       # swap: (at_s, from, to)
-            at_s, from_name, to_name = swap
-            done, why = monitor.set_controller(to_name)
-            if done:
-                swap_record = {'at_time_s': t, 'from': from_name, 'to': to_name}
-                log(f'  swap {from_name} -> {to_name} requested at t = {t:.1f} s')
-            else:
-                # Refused while the new controller was not heard yet (an agent still loading
-                # its network under load): asked again until SWAP_TIMEOUT_S has passed.
-                swap_refused_at = now if swap_refused_at is None else swap_refused_at
-                if now - swap_refused_at > SWAP_TIMEOUT_S:
-                    raise RuntimeError(f'could not swap the controller to {to_name!r} in '
-                                       f'{SWAP_TIMEOUT_S:g} s: {why}')
-                swap_retry_at = now + 0.2
+        if pending is not None:
+            pending.poll(monitor, monitor.sim_time_s(), now, log)
         if monitor.finished:
-            return 'finished', swap_record
+            return ended('finished')
         if monitor.last_status is not None and monitor.last_status.step >= limit_steps:
-            return 'time_limit', swap_record
+            return ended('time_limit')
         if monitor.count != last_count:
             last_count, last_change = monitor.count, time.monotonic()
         elif time.monotonic() - last_change > stall_timeout_s:
-            return 'stalled', swap_record
+            return ended('stalled')
 
 
 #: Wall seconds the simulator may take to halt after the finished status reached the runner.
@@ -580,7 +614,10 @@ def main(argv=None) -> int:
                         help='simulated seconds before giving up: the simulator halts at the '
                              'first step at or past it (default: from the path length)')
     parser.add_argument('--swap-at-s', type=float, default=None,
-                        help='swap the controller at this simulated time [s]')
+                        help='swap the controller at this simulated time [s]; in lockstep the '
+                             'ship runs ahead of the runner, so the swap lands later, or not at '
+                             'all if the path ends first (run.yaml: swap_not_done): use '
+                             '--mode realtime for a swap at a chosen time')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
     parser.add_argument('--namespace', default='',
