@@ -65,6 +65,64 @@ def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatc
           f"{summary['steps']}, {len(run.state)} states recorded")
 
 
+class SwapAt:
+    """In-process twin of a lockstep swap run: both controllers act on every state (as their
+    nodes answer every state); the commands of steps 0..at_step-1 are ``first``'s, then
+    ``second``'s; finished is the steering one's."""
+
+    name = 'pd->ddpg'
+
+    def __init__(self, first, second, at_step: int):
+        self.first, self.second, self.at_step, self.k = first, second, at_step, 0
+
+    def reset(self, waypoints_L, state_nd):
+        self.first.reset(waypoints_L, state_nd.copy())
+        self.second.reset(waypoints_L, state_nd.copy())
+        self.k = 0
+
+    def act(self, state_nd, dt_nd):
+        a, b = self.first.act(state_nd.copy(), dt_nd), self.second.act(state_nd.copy(), dt_nd)
+        self.k += 1
+        return a if self.k <= self.at_step else b
+
+    @property
+    def finished(self):
+        return (self.second if self.k > self.at_step else self.first).finished
+
+
+def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_path, monkeypatch):
+    """Lockstep: the simulator halts at the swap's step, the runner swaps, the run goes on; every
+    controller answered state 0 first (wait_for_sources). The bag equals, to 1e-9 L, the
+    in-process run that switches from PD-ILOS to DDPG at that step."""
+    import numpy as np
+
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from kcs_sim import messages as m
+
+    at = 20
+    summary, run, sim_log = _run(tmp_path, monkeypatch, 'swap_lockstep', SWAP_SCENARIO,
+                                 swap_at_s=at * _step_s(), swap_to='ddpg')
+    assert summary['completed'] and summary['swap']['at_step'] == at, summary
+    assert f'max_steps={at} reached' in sim_log and 'running again' in sim_log, sim_log[-3000:]
+    steering = [str(name) for name in run.state.controller[1:]]
+    assert set(steering[:at]) == {'pd'} and set(steering[at:]) == {'ddpg'}, steering
+    ref = run_closed_loop(SWAP_SCENARIO, SwapAt(PDILOSController(), DDPGController.from_file(),
+                                                at))
+    assert ref.termination == 'finished'
+    status = run.status[m.TOPIC_AGENT_STATUS]
+    k_end = int(status.step[np.argmax(status.finished)])
+    assert status.finished.any() and len(ref.x_L) == k_end + 1 <= len(run.state), \
+        (len(ref.x_L), k_end, len(run.state))
+    np.testing.assert_allclose(run.state.x_L[:k_end + 1], ref.x_L, atol=1e-9)
+    np.testing.assert_allclose(run.state.y_L[:k_end + 1], ref.y_L, atol=1e-9)
+    gap = max(np.abs(run.state.x_L[:k_end + 1] - ref.x_L).max(),
+              np.abs(run.state.y_L[:k_end + 1] - ref.y_L).max())
+    print(f'\nlockstep swap at step {at}: DDPG finished at step {k_end}, '
+          f'max |bag - in-process| = {gap:.3g} L')
+
+
 def test_a_time_limited_run_halts_at_its_limit_and_its_bag_holds_every_state(tmp_path,
                                                                               monkeypatch):
     """The limit is the simulator's max_steps: it halts at the first step at or past it,

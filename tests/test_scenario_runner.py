@@ -196,6 +196,10 @@ class SwapMonitor:
     def sim_time_s(self):
         return 5.0 * self.last_status.step
 
+    def resume_simulator(self, max_steps):
+        self.resumed = (self.last_status.step, max_steps)
+        return True
+
     def set_controller(self, name):
         self.asked.append(self.last_status.step)
         if len(self.asked) <= self.refusals:
@@ -218,7 +222,7 @@ def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason
     monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
     monitor = SwapMonitor(refusals=2)
     reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
-                                   (50.0, 'pd', 'ddpg'), lambda *a: None)
+                                   runner._Swap(50.0, 'pd', 'ddpg'), lambda *a: None)
     assert reason == 'finished' and record['to'] == 'ddpg' and monitor.controller == 'ddpg'
     assert len(monitor.asked) == 3 and monitor.asked[0] == 10   # from t = 50 s: step 10 on
     # Still refused after SWAP_TIMEOUT_S: the run ends with the simulator's reason.
@@ -226,7 +230,7 @@ def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason
     with pytest.raises(RuntimeError, match=r"could not swap the controller to 'ddpg' in 30 s: "
                                            r'no controller publishes'):
         runner._watch(monitor, {'simulator': LiveProcess()}, 10**6, 1e9,
-                      (50.0, 'pd', 'ddpg'), lambda *a: None)
+                      runner._Swap(50.0, 'pd', 'ddpg'), lambda *a: None)
     assert runner.SWAP_TIMEOUT_S == 30.0 and 5 < len(monitor.asked) < 40
 
 
@@ -243,7 +247,7 @@ def test_a_swap_the_run_ended_before_is_reported_as_not_done(monkeypatch, swap_a
     monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
     monitor = SwapMonitor(refusals=10**6, finish_at=20)
     reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
-                                   (swap_at_s, 'pd', 'ddpg'), lambda *a: None)
+                                   runner._Swap(swap_at_s, 'pd', 'ddpg'), lambda *a: None)
     assert reason == 'finished' and monitor.controller == 'pd'
     assert record['not_done'].startswith(not_done), record
     assert (record['requested_at_time_s'], record['from'], record['to']) == (swap_at_s, 'pd',
@@ -251,3 +255,16 @@ def test_a_swap_the_run_ended_before_is_reported_as_not_done(monkeypatch, swap_a
     # Without a swap asked for, there is no record at all.
     assert runner._watch(SwapMonitor(0, finish_at=3), {}, 1000, 1e9, None, print) == \
         ('finished', None)
+
+
+def test_a_lockstep_swap_is_made_at_its_step_and_the_simulator_run_on():
+    """Lockstep: the simulator halts at the swap's step (max_steps); the swap is made once that
+    step's status is in, then the simulator runs on up to the time limit's step."""
+    import kcs_bringup.scenario_runner as runner
+
+    monitor = SwapMonitor(refusals=0)
+    reason, record = runner._watch(monitor, {}, 1000, 1e9,
+                                   runner._Swap(50.0, 'pd', 'ddpg', at_step=12,
+                                                resume_max_steps=1000), lambda *a: None)
+    assert reason == 'finished' and record['to'] == 'ddpg'
+    assert monitor.asked == [12] and monitor.resumed == (12, 1000)

@@ -297,6 +297,30 @@ def test_a_start_that_waits_says_what_for(node_process, ros_node):
     assert 'listeners on' not in out, out     # wait_for_subscribers is 0: not waited for
 
 
+def test_step_zero_waits_for_every_source_named(node_process, ros_node):
+    """wait_for_sources 'pd,ddpg' (a swap run): PD answering alone does not start the run, and
+    the log says whom it waits for; once DDPG answers state 0 too, the run goes on (under PD)."""
+    pd = ScriptedController(ros_node, lambda k: 0.0)
+    sim = node_process('kcs_sim', 'simulator', params={'wait_for_sources': 'pd, ddpg',
+                                                       'start_wait_report_s': 0.5})
+    assert roskit.wait_until(lambda: "an answer to state 0 from 'ddpg' on /kcs/rudder_command "
+                             '(wait_for_sources)' in sim.output(), 30,
+                             executor=ros_node.executor_), pd.report() + sim.output()
+    assert pd.states and all(s.step == 0 for s in pd.states), pd.report()
+    ScriptedController(ros_node, lambda k: 0.1, sources=('ddpg',))
+    assert pd.wait_steps(ros_node.executor_, 5), pd.report() + sim.output()
+    assert {s.controller for s in pd.states[1:]} == {'pd'}
+
+
+@pytest.mark.parametrize('bad', ['pd,,ddpg', 'ddpg,'])
+def test_a_bad_source_list_is_refused_at_start(bad):
+    res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
+                          '-p', f'wait_for_sources:={bad}'], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert "invalid parameter 'wait_for_sources'" in res.stderr and 'an empty name' in res.stderr
+
+
 def test_at_path_end_is_validated_at_start():
     res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
                           '-p', 'at_path_end:=sail'], capture_output=True, text=True,

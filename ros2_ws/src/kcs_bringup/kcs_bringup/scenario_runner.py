@@ -121,6 +121,9 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         sim['finished_topic'] = namespace + STATUS_TOPICS[controller]
     else:
         sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
+        # Both controllers follow the run from state 0 (an agent that got its path late would
+        # start from a later state, and a swap to it could be refused).
+        sim['wait_for_sources'] = ','.join(CONTROLLERS)   # their command sources
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
                                       if exe in ('recorder', 'ilos', 'pd_controller', 'agent'))
     nodes.append(('kcs_sim', 'simulator', sim))
@@ -217,6 +220,10 @@ class Monitor:
             self.controller = name
             self.finished = bool(getattr(self.statuses.get(name), 'finished', False))
         return ok, why
+
+    def resume_simulator(self, max_steps: int) -> bool:
+        """Let a simulator that ``max_steps`` halted run on, up to ``max_steps`` (0: no limit)."""
+        return self._set_simulator_parameter('max_steps', int(max_steps))[0]
 
     def halt_simulator(self) -> bool:
         """Stop the simulator advancing now: its ``max_steps`` set to the last step seen
@@ -380,13 +387,17 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         # Generous: the path length at design speed, three times over, plus 10 minutes.
         time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
     limit_steps = time_limit_steps(time_limit_s)
+    # In lockstep the ship runs ahead of the runner: the simulator halts at the swap's step
+    # (max_steps), the runner swaps and lets it run on (_Swap); exact, as in-process.
+    swap_step = (time_limit_steps(swap_at_s, 'swap time') if swap and mode == 'lockstep'
+                 else None)
     out = Path(out)
     if out.exists():
         raise FileExistsError(f'{out} exists: choose another --out or remove it')
     out.parent.mkdir(parents=True, exist_ok=True)
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
                         extra_controllers=swap, agent_model=agent_model, namespace=namespace,
-                        max_steps=limit_steps)
+                        max_steps=min(limit_steps, swap_step or limit_steps))
     log_dir = Path(os.environ.get('KCS_LOG_DIR', out.parent / 'logs')) / out.name
     monitor = Monitor(controller, namespace)
     procs: Dict[str, NodeProcess] = {}
@@ -396,7 +407,8 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
             procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir,
                                      ros_args=namespace_ros_args(namespace))
         reason, swap_record = _watch(monitor, procs, limit_steps, stall_timeout_s,
-                                     (swap_at_s, controller, swap_to) if swap else None, log)
+                                     _Swap(swap_at_s, controller, swap_to, swap_step,
+                                           limit_steps) if swap else None, log)
         wall = time.monotonic() - wall0
         _end_run(monitor, procs, reason, swap, log)
     finally:
@@ -405,16 +417,23 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
     if namespace:
         summary['namespace'] = namespace
-    if swap_record is not None and 'not_done' in swap_record:
-        # Asked for and never made (the path ended first, or the new controller was not heard
-        # in time): said, so that the run is not mistaken for a swap run or a plain one.
-        summary['swap_not_done'] = swap_record
-        log(f"  warning: the swap to {swap_to!r} requested at t = {swap_at_s:.1f} s was not "
-            f"made: {swap_record['not_done']}")
-    elif swap_record is not None:
-        summary['swap'] = swap_record
-        summary['controller'] = f'{controller}->{swap_to}'
+    if swap_record is not None:
+        _add_swap(summary, swap_record, log)
     return summary
+
+
+def _add_swap(summary: dict, record: dict, log) -> None:
+    """The swap into the run summary: ``swap`` (and the controller 'from->to'), or, for one
+    asked for and never made (the path ended first, or the new controller was not heard in
+    time), ``swap_not_done`` with the reason and a warning, so that the run is mistaken
+    neither for a swap run nor for a plain one."""
+    if 'not_done' in record:
+        summary['swap_not_done'] = record
+        log(f"  warning: the swap to {record['to']!r} requested at t = "
+            f"{record['requested_at_time_s']:.1f} s was not made: {record['not_done']}")
+    else:
+        summary['swap'] = record
+        summary['controller'] = f"{record['from']}->{record['to']}"
 
 
 #: Wall seconds the graph's nodes may take to appear before the run counts as stalled. A node
@@ -426,11 +445,12 @@ START_TIMEOUT_S = 180.0
 SWAP_TIMEOUT_S = 30.0
 
 
-def time_limit_steps(time_limit_s: float) -> int:
+def time_limit_steps(time_limit_s: float, what: str = 'time limit') -> int:
     """The step at which a run of ``time_limit_s`` simulated seconds ends: the first whose
-    time is at or past the limit (the simulator's ``max_steps``, at least 1)."""
+    time is at or past the limit (the simulator's ``max_steps``, at least 1). ValueError
+    naming ``what`` if it is not a positive number of seconds."""
     if not (time_limit_s > 0.0 and math.isfinite(time_limit_s)):
-        raise ValueError(f'time limit must be a positive number of seconds, got {time_limit_s!r}')
+        raise ValueError(f'{what} must be a positive number of seconds, got {time_limit_s!r}')
     # 1e-9: a limit of exactly k steps (k * STEP_PERIOD_S) is k, not k + 1.
     return max(1, min(10**9, math.ceil(time_limit_s / STEP_PERIOD_S - 1e-9)))
 
@@ -438,24 +458,41 @@ def time_limit_steps(time_limit_s: float) -> int:
 class _Swap:
     """A controller swap asked for at ``at_s`` [s] simulated time, from ``from_name`` to
     ``to_name``: made once the time has come, asked again while the simulator refuses it (the
-    new controller not heard yet: an agent still loading its network under load) until
-    ``SWAP_TIMEOUT_S`` has passed, then a RuntimeError with the simulator's reason."""
+    new controller not heard yet) until ``SWAP_TIMEOUT_S`` has passed, then a RuntimeError
+    with the simulator's reason.
 
-    def __init__(self, at_s: float, from_name: str, to_name: str):
+    Lockstep (``at_step``): the simulator was started with ``max_steps`` = ``at_step`` and
+    halts there; the swap is made once the controller's status of that step arrived, and the
+    simulator is let run on (``max_steps`` = ``resume_max_steps``, the time limit's step). The
+    commands of steps 0..at_step-1 are the old controller's, from at_step on the new one's.
+    """
+
+    def __init__(self, at_s: float, from_name: str, to_name: str,
+                 at_step: Optional[int] = None, resume_max_steps: Optional[int] = None):
         self.at_s, self.from_name, self.to_name = at_s, from_name, to_name
+        self.at_step, self.resume_max_steps = at_step, resume_max_steps
         self.record: Optional[dict] = None
         self.refusal = 'the run ended before the swap time'
         self._refused_at: Optional[float] = None
         self._retry_at = 0.0
 
+    def _due(self, monitor: Monitor, t: float) -> bool:
+        if self.at_step is None:
+            return t >= self.at_s
+        return monitor.last_status is not None and monitor.last_status.step >= self.at_step
+
     def poll(self, monitor: Monitor, t: float, now: float, log) -> None:
         """At simulated time ``t`` [s] and wall time ``now`` [s]: make the swap if due."""
-        if self.record is not None or t < self.at_s or now < self._retry_at:
+        if self.record is not None or now < self._retry_at or not self._due(monitor, t):
             return
         done, why = monitor.set_controller(self.to_name)
         if done:
             self.record = {'at_time_s': t, 'from': self.from_name, 'to': self.to_name}
             log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s')
+            if self.at_step is not None and not monitor.resume_simulator(
+                    self.resume_max_steps or 0):
+                raise RuntimeError(f'the simulator, halted at step {self.at_step} for the '
+                                   'swap, did not accept max_steps to run on')
             return
         self.refusal = f'refused by the simulator: {why}'
         self._refused_at = now if self._refused_at is None else self._refused_at
@@ -472,10 +509,10 @@ class _Swap:
 
 
 def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
-           stall_timeout_s: float, swap: Optional[tuple], log) -> tuple:
+           stall_timeout_s: float, swap: Optional[_Swap], log) -> tuple:
     """Spin the monitor until finished / time limit / stall: (end reason, swap record; with
-    ``not_done``, the reason, where a swap (at_s, from, to) was asked for and the run ended
-    before it was made; None without a swap).
+    ``not_done``, the reason, where a swap was asked for and the run ended before it was
+    made; None without a swap).
 
     The time limit is the simulator's own (``max_steps`` = ``limit_steps``, set at its
     start): it halts there, exactly, and the run ends once the controller's status of that
@@ -488,7 +525,7 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
     last_count = 0
     t0 = last_change = time.monotonic()
     waiting_for, next_look = list(procs), 0.0
-    pending = _Swap(*swap) if swap is not None else None
+    pending = swap
 
     def ended(reason: str) -> tuple:
         return reason, pending.outcome() if pending is not None else None
@@ -614,10 +651,9 @@ def main(argv=None) -> int:
                         help='simulated seconds before giving up: the simulator halts at the '
                              'first step at or past it (default: from the path length)')
     parser.add_argument('--swap-at-s', type=float, default=None,
-                        help='swap the controller at this simulated time [s]; in lockstep the '
-                             'ship runs ahead of the runner, so the swap lands later, or not at '
-                             'all if the path ends first (run.yaml: swap_not_done): use '
-                             '--mode realtime for a swap at a chosen time')
+                        help='swap the controller at this simulated time [s]: in lockstep '
+                             'exactly at the first step at or past it (the simulator halts '
+                             'there for the swap), in real time when the runner sees it')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
     parser.add_argument('--namespace', default='',

@@ -19,9 +19,11 @@ Modes:
 `stamp_ns`), whether the node has stopped advancing (`halted`: the path end under `hold` or
 `stop`, `max_steps`, the model domain left) and the active controller, so that a scenario
 runner can wait until the recorder holds the last state before it stops anything. Setting
-`max_steps` at run time to the current step or below halts the node at once: the runner ends
-a swap run, which sails on past the path end, that way (its time limit is `max_steps` from
-the start).
+`max_steps` at run time to the current step or below halts the node at once (the runner ends
+a swap run, which sails on past the path end, that way; its time limit is `max_steps` from
+the start); raising it after such a halt lets the node run on (a lockstep swap: halted at its
+step, swapped, run on). `wait_for_sources` holds step 0 until each named command source
+answered it, so that every controller of a swap run follows it from its first state.
 
 All logic is in :class:`kcs_sim.simulator_core.SimulatorCore`; this file converts.
 """
@@ -50,6 +52,14 @@ from kcs_sim.faults import FaultConfig, FaultStage
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 AT_PATH_END = ('hold', 'stop', 'continue')
+
+
+def _sources_problem(text: str):
+    """Why ``text`` is not a comma-separated list of source names (None if it is)."""
+    names = [n.strip() for n in text.split(',')] if text.strip() else []
+    if any(not n for n in names):
+        return f"must be source names separated by commas, got '{text}' (an empty name)"
+    return None
 STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
 INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
 
@@ -92,6 +102,10 @@ PARAMS = [
               'matched subscribers (e.g. the controllers and a recorder), so that nobody misses '
               'the start of a run; in real time also until the active controller answered',
               0, 1000),
+    ParamSpec('wait_for_sources', '', 'Stay at step 0 until each of these command sources '
+              "(comma-separated, e.g. 'pd,ddpg') answered state 0 of this start or ~/reset, so "
+              'that every controller of a swap run follows the run from its first state',
+              read_only=True, check=_sources_problem),
     ParamSpec('start_wait_report_s', 10.0, 'Wall seconds at step 0 (after the start or a '
               '~/reset) before the simulator logs what it still waits for (listeners, wind, sea '
               'state, a first answer, with the publishers matched), then as often again',
@@ -121,7 +135,7 @@ PARAMS = [
               'arrives, a frozen controller (-1 = never)', -1, 10**9, read_only=True),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit; set at '
               'run time at or below the current step: halt now, as run_scenario ends a swap '
-              'run)', 0, 10**9),
+              'run; raised above it, or 0, after such a halt: run again)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
               '(`param set` false: stops from the next step; true: resumes)'),
 ]
@@ -161,6 +175,9 @@ class SimulatorNode(Node):
         self._path_end_logged = False
 
         self._halted = False
+        self._halted_by_max_steps = False   # a halt that raising max_steps lifts
+        self._wait_sources = [n.strip() for n in p['wait_for_sources'].split(',') if n.strip()]
+        self._step0_sources = set()         # sources that answered state 0 of this start
         self._wind_seen = False
         self._sea_seen = False
         self._gated = False
@@ -252,7 +269,7 @@ class SimulatorNode(Node):
             return
         max_steps = self._p['max_steps']
         if max_steps and self.core.step_index >= max_steps:
-            self._halted = True
+            self._halted = self._halted_by_max_steps = True
             self.get_logger().info(f'max_steps={max_steps} reached; no further steps')
             return
         try:
@@ -280,6 +297,8 @@ class SimulatorNode(Node):
             self._warn_throttled('sat', f'command {math.degrees(msg.rudder_angle_rad):.1f} deg '
                                  f"from '{msg.source}' saturated at +-35 deg", 10.0)
         self._command_wall[msg.source] = time.monotonic()
+        if msg.step == 0 and self.core.step_index == 0:
+            self._step0_sources.add(msg.source)
         if msg.source == self.core.controller:
             self._last_command_wall = self._command_wall[msg.source]
         if self._p['mode'] == 'lockstep' and verdict.answers_pending and self._may_start():
@@ -308,7 +327,8 @@ class SimulatorNode(Node):
         waiting_for = self._p['wait_for_subscribers']
         ready = (self.pub_state.get_subscription_count() >= waiting_for
                  and (self._wind_seen or not self._p['require_wind'])
-                 and (self._sea_seen or not self._p['require_sea_state']))
+                 and (self._sea_seen or not self._p['require_sea_state'])
+                 and self._step0_sources.issuperset(self._wait_sources))
         if ready and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
             # active controller is there (it answered state 0 of this start or reset), or the
@@ -335,6 +355,10 @@ class SimulatorNode(Node):
             if needed and not seen:
                 why.append(f'a first message on {sub.topic_name} '
                            f'(matched publishers: {sub.get_publisher_count()}; {what})')
+        missing = [n for n in self._wait_sources if n not in self._step0_sources]
+        if missing:
+            why.append(f"an answer to state 0 from {', '.join(repr(n) for n in missing)} on "
+                       f'{self._sub_command.topic_name} (wait_for_sources)')
         if not self.core.ever_answered:
             why.append(f"a first command from '{self.core.controller}' on "
                        f'{self._sub_command.topic_name} '
@@ -428,7 +452,8 @@ class SimulatorNode(Node):
         u = request.surge_mps if request.surge_mps > 0.0 else None
         self.core.reset(self._initial_state(request.x_north_m, request.y_east_m,
                                             request.heading_rad, u))
-        self._halted = False
+        self._halted = self._halted_by_max_steps = False
+        self._step0_sources.clear()
         self._path_end_logged = False
         self._last_command_wall = None
         self._step0_since, self._start_reported_at = time.monotonic(), -math.inf
@@ -453,6 +478,22 @@ class SimulatorNode(Node):
         """At shutdown (run_node): one line with the step count, which run_scenario reads."""
         step = self._published[0] if self._published is not None else 0
         self.get_logger().info(f'{STEPS_LINE} {step} (states 0..{step} published)')
+
+    def _max_steps_changed(self, max_steps: int) -> None:
+        """A new ``max_steps`` at run time: at or below the current step, halt now (before the
+        parameter service answers, one executor: whoever set it may at once ask ~/status for
+        the last state and find it final); above it (or 0), lift a halt that max_steps made,
+        so that a lockstep run can be paused at a step, e.g. for a controller swap."""
+        step = self.core.step_index
+        if max_steps and step >= max_steps:
+            if not self._halted:
+                self._halted = self._halted_by_max_steps = True
+                self.get_logger().info(f'max_steps={max_steps} set at step {step}: no further '
+                                       'steps')
+        elif self._halted and self._halted_by_max_steps:
+            self._halted = self._halted_by_max_steps = False
+            self._wait_start = time.monotonic()   # the answer's wait starts now, not at the halt
+            self.get_logger().info(f'max_steps={max_steps} set at step {step}: running again')
 
     def _check_parameters(self, params):
         """on-set: the common validation, then a swap only to a controller that is heard."""
@@ -481,13 +522,8 @@ class SimulatorNode(Node):
                 self.core.wind_enabled = prm.value
             elif prm.name == 'hold_limit_steps':
                 self.core.hold_limit_steps = prm.value
-            elif prm.name == 'max_steps' and prm.value and not self._halted \
-                    and self.core.step_index >= prm.value:
-                # Halted before the parameter service answers (one executor): whoever set it
-                # may at once ask ~/status for the last state and find it final.
-                self._halted = True
-                self.get_logger().info(f'max_steps={prm.value} set at step '
-                                       f'{self.core.step_index}: no further steps')
+            elif prm.name == 'max_steps':
+                self._max_steps_changed(prm.value)
             elif prm.name == 'publish_odom' and prm.value != (self.pub_odom is not None):
                 self._set_odom(prm.value)
             elif prm.name == 'speed_up' and self._p['mode'] == 'realtime':
