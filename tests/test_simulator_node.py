@@ -321,6 +321,15 @@ def test_a_bad_source_list_is_refused_at_start(bad):
     assert "invalid parameter 'wait_for_sources'" in res.stderr and 'an empty name' in res.stderr
 
 
+def test_arguments_rcl_cannot_parse_are_refused_without_a_traceback():
+    res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
+                          '-p', 'wait_for_sources:=,pd'], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert '[ERROR] invalid command-line arguments' in res.stderr, res.stderr
+    assert "'-p wait_for_sources:=,pd'" in res.stderr and 'Traceback' not in res.stderr
+
+
 def test_at_path_end_is_validated_at_start():
     res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
                           '-p', 'at_path_end:=sail'], capture_output=True, text=True,

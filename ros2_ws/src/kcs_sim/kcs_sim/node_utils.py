@@ -284,7 +284,13 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
     executor)``: instead of spinning, run the node's own loop with an executor it may
     ``spin_once`` (the replay node's playback); the node ends when it returns.
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:
+        # rcl parses the --ros-args (a `-p name:=value` that is not YAML: ',pd'): say which,
+        # without a traceback, and exit as for an invalid parameter.
+        print(f'[ERROR] invalid command-line arguments: {exc}', file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
