@@ -127,10 +127,10 @@ def test_a_time_limited_run_halts_at_its_limit_and_its_bag_holds_every_state(tmp
                                                                               monkeypatch):
     """The limit is the simulator's max_steps: it halts at the first step at or past it,
     exactly (watched on the clock, the limit of 15 steps was passed by 225 in lockstep)."""
-    from kcs_bringup.scenario_runner import time_limit_steps
+    from kcs_bringup.scenario_runner import first_step_at
 
     limit_s = 15 * _step_s()
-    assert time_limit_steps(limit_s) == 15 and time_limit_steps(limit_s + 1.0) == 16
+    assert first_step_at(limit_s) == 15 and first_step_at(limit_s + 1.0) == 16
     summary, run, sim_log = _run(tmp_path, monkeypatch, 'limited', LIMIT_SCENARIO,
                                  time_limit_s=limit_s)
     assert not summary['completed'] and summary['end_reason'] == 'time_limit', summary

@@ -192,17 +192,16 @@ class Monitor:
     def _set_simulator_parameter(self, name: str, value) -> Tuple[bool, str]:
         """Set one parameter of the graph's simulator (its parameter service, as ``ros2 param
         set`` does): (accepted within 5 s, the simulator's reason if not)."""
-        from rcl_interfaces.msg import Parameter
         from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter as RclpyParameter
+        from rclpy.parameter import Parameter
 
         client = self.node.create_client(SetParameters,
                                          self.namespace + '/simulator/set_parameters')
         try:
             if not client.wait_for_service(timeout_sec=5.0):
                 return False, 'no parameter service in 5 s'
-            future = client.call_async(SetParameters.Request(parameters=[Parameter(
-                name=name, value=RclpyParameter(name, value=value).get_parameter_value())]))
+            future = client.call_async(SetParameters.Request(
+                parameters=[Parameter(name, value=value).to_parameter_msg()]))
             end = time.monotonic() + 5.0
             while not future.done() and time.monotonic() < end:
                 self.executor.spin_once(timeout_sec=0.02)
@@ -386,11 +385,10 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     if time_limit_s is None:
         # Generous: the path length at design speed, three times over, plus 10 minutes.
         time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
-    limit_steps = time_limit_steps(time_limit_s)
+    limit_steps = first_step_at(time_limit_s)
     # In lockstep the ship runs ahead of the runner: the simulator halts at the swap's step
     # (max_steps), the runner swaps and lets it run on (_Swap); exact, as in-process.
-    swap_step = (time_limit_steps(swap_at_s, 'swap time') if swap and mode == 'lockstep'
-                 else None)
+    swap_step = first_step_at(swap_at_s, 'swap time') if swap and mode == 'lockstep' else None
     out = Path(out)
     if out.exists():
         raise FileExistsError(f'{out} exists: choose another --out or remove it')
@@ -445,14 +443,14 @@ START_TIMEOUT_S = 180.0
 SWAP_TIMEOUT_S = 30.0
 
 
-def time_limit_steps(time_limit_s: float, what: str = 'time limit') -> int:
-    """The step at which a run of ``time_limit_s`` simulated seconds ends: the first whose
-    time is at or past the limit (the simulator's ``max_steps``, at least 1). ValueError
+def first_step_at(time_s: float, what: str = 'time limit') -> int:
+    """The first step whose time is at or past ``time_s`` [s] of simulated time (a time
+    limit's or a lockstep swap's: the simulator's ``max_steps``, at least 1). ValueError
     naming ``what`` if it is not a positive number of seconds."""
-    if not (time_limit_s > 0.0 and math.isfinite(time_limit_s)):
-        raise ValueError(f'{what} must be a positive number of seconds, got {time_limit_s!r}')
-    # 1e-9: a limit of exactly k steps (k * STEP_PERIOD_S) is k, not k + 1.
-    return max(1, min(10**9, math.ceil(time_limit_s / STEP_PERIOD_S - 1e-9)))
+    if not (time_s > 0.0 and math.isfinite(time_s)):
+        raise ValueError(f'{what} must be a positive number of seconds, got {time_s!r}')
+    # 1e-9: a time of exactly k steps (k * STEP_PERIOD_S) is step k, not k + 1.
+    return max(1, min(10**9, math.ceil(time_s / STEP_PERIOD_S - 1e-9)))
 
 
 class _Swap:
@@ -525,10 +523,8 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
     last_count = 0
     t0 = last_change = time.monotonic()
     waiting_for, next_look = list(procs), 0.0
-    pending = swap
-
     def ended(reason: str) -> tuple:
-        return reason, pending.outcome() if pending is not None else None
+        return reason, swap.outcome() if swap is not None else None
 
     while True:
         monitor.spin_for(0.05)
@@ -543,8 +539,8 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
             if not proc.alive():
                 raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
                                    + proc.output()[-2000:])
-        if pending is not None:
-            pending.poll(monitor, monitor.sim_time_s(), now, log)
+        if swap is not None:
+            swap.poll(monitor, monitor.sim_time_s(), now, log)
         if monitor.finished:
             return ended('finished')
         if monitor.last_status is not None and monitor.last_status.step >= limit_steps:

@@ -52,16 +52,20 @@ from kcs_sim.faults import FaultConfig, FaultStage
 from kcs_sim.simulator_core import TIMEOUT_POLICIES, SimulatorCore
 
 AT_PATH_END = ('hold', 'stop', 'continue')
+STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
+INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
+
+
+def _source_names(text: str) -> list:
+    """The names of a comma-separated list ('pd, ddpg'); '' is none."""
+    return [n.strip() for n in text.split(',')] if text.strip() else []
 
 
 def _sources_problem(text: str):
     """Why ``text`` is not a comma-separated list of source names (None if it is)."""
-    names = [n.strip() for n in text.split(',')] if text.strip() else []
-    if any(not n for n in names):
+    if any(not n for n in _source_names(text)):
         return f"must be source names separated by commas, got '{text}' (an empty name)"
     return None
-STEP_PERIOD_S = 0.3 * c.TIME_SCALE_S          # the paper's decision interval, 0.3 L/U (5.59 s)
-INTEGRATION_PERIOD_S = 0.1 * c.TIME_SCALE_S   # RK4 sub-step, 0.1 L/U (1.86 s)
 
 
 PARAMS = [
@@ -176,7 +180,7 @@ class SimulatorNode(Node):
 
         self._halted = False
         self._halted_by_max_steps = False   # a halt that raising max_steps lifts
-        self._wait_sources = [n.strip() for n in p['wait_for_sources'].split(',') if n.strip()]
+        self._wait_sources = _source_names(p['wait_for_sources'])   # validated: none empty
         self._step0_sources = set()         # sources that answered state 0 of this start
         self._wind_seen = False
         self._sea_seen = False
