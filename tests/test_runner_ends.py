@@ -56,6 +56,8 @@ def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatc
                                  swap_to='ddpg')
     assert summary['completed'] and summary['end_reason'] == 'finished', summary
     assert summary['controller'] == 'pd->ddpg' and summary['swap']['at_step'] >= 20, summary
+    # What was asked for stays the request (not the time the runner made it).
+    assert summary['swap']['requested_at_time_s'] == 20 * _step_s(), summary
     assert 'set at step' in sim_log, sim_log[-2000:]
     at = summary['swap']['at_step']
     # State k + 1 names the source of the command applied at step k (compare.controller_swaps).
@@ -105,6 +107,7 @@ def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_pat
     summary, run, sim_log = _run(tmp_path, monkeypatch, 'swap_lockstep', SWAP_SCENARIO,
                                  swap_at_s=at * _step_s(), swap_to='ddpg')
     assert summary['completed'] and summary['swap']['at_step'] == at, summary
+    assert summary['swap']['requested_at_time_s'] == at * _step_s(), summary
     assert f'max_steps={at} reached' in sim_log and 'running again' in sim_log, sim_log[-3000:]
     steering = [str(name) for name in run.state.controller[1:]]
     assert set(steering[:at]) == {'pd'} and set(steering[at:]) == {'ddpg'}, steering

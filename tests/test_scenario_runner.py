@@ -224,6 +224,7 @@ def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason
     reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
                                    runner._Swap(50.0, 'pd', 'ddpg'), lambda *a: None)
     assert reason == 'finished' and record['to'] == 'ddpg' and monitor.controller == 'ddpg'
+    assert record['requested_at_time_s'] == 50.0 and record['at_time_s'] >= 50.0, record
     assert len(monitor.asked) == 3 and monitor.asked[0] == 10   # from t = 50 s: step 10 on
     # Still refused after SWAP_TIMEOUT_S: the run ends with the simulator's reason.
     monitor = SwapMonitor(refusals=10**6, finish_at=10**6)

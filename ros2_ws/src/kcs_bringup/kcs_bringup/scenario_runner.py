@@ -359,7 +359,7 @@ def recorded_swap(bag: Path, requested: dict, log=print) -> dict:
     first = swaps[0]
     return {'at_time_s': first['at_time_s'], 'at_step': first['at_step'],
             'from': first['from'], 'to': first['to'],
-            'requested_at_time_s': requested.get('at_time_s')}
+            'requested_at_time_s': requested.get('requested_at_time_s')}
 
 
 def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'lockstep',
@@ -485,7 +485,10 @@ class _Swap:
             return
         done, why = monitor.set_controller(self.to_name)
         if done:
-            self.record = {'at_time_s': t, 'from': self.from_name, 'to': self.to_name}
+            # at_time_s: when it was made (the recording's step replaces it, recorded_swap);
+            # requested_at_time_s: what the user asked for (--swap-at-s)
+            self.record = {'at_time_s': t, 'requested_at_time_s': self.at_s,
+                           'from': self.from_name, 'to': self.to_name}
             log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s')
             if self.at_step is not None and not monitor.resume_simulator(
                     self.resume_max_steps or 0):
