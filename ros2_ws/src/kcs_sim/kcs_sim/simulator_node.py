@@ -328,11 +328,7 @@ class SimulatorNode(Node):
         """False while step 0 must wait (listeners missing, wind required but not seen)."""
         if self.core.step_index > 0:
             return True
-        waiting_for = self._p['wait_for_subscribers']
-        ready = (self.pub_state.get_subscription_count() >= waiting_for
-                 and (self._wind_seen or not self._p['require_wind'])
-                 and (self._sea_seen or not self._p['require_sea_state'])
-                 and self._step0_sources.issuperset(self._wait_sources))
+        ready = all(met for met, _ in self._start_conditions())
         if ready and self._p['mode'] == 'realtime':
             # Real time does not wait for answers once running: start the clock only when the
             # active controller is there (it answered state 0 of this start or reset), or the
@@ -346,23 +342,34 @@ class SimulatorNode(Node):
             self._gated = True
         return ready
 
+    def _start_conditions(self) -> list:
+        """Step 0's conditions as (met, what): ``what()`` says what an unmet one waits for, in
+        words with the DDS matches. Only a report calls it, as it queries the graph; the
+        conditions themselves are cheap enough for every tick at step 0."""
+        p = self._p
+        have = self.pub_state.get_subscription_count()
+        missing = [n for n in self._wait_sources if n not in self._step0_sources]
+
+        def first_message(sub, what: str) -> str:
+            return (f'a first message on {sub.topic_name} '
+                    f'(matched publishers: {sub.get_publisher_count()}; {what})')
+
+        return [
+            (have >= p['wait_for_subscribers'],
+             lambda: f"{have} of {p['wait_for_subscribers']} listeners on "
+                     f'{self.pub_state.topic_name} (wait_for_subscribers)'),
+            (self._wind_seen or not p['require_wind'],
+             lambda: first_message(self._sub_wind, 'require_wind')),
+            (self._sea_seen or not p['require_sea_state'],
+             lambda: first_message(self._sub_sea, 'require_sea_state')),
+            (not missing,
+             lambda: f"an answer to state 0 from {', '.join(repr(n) for n in missing)} on "
+                     f'{self._sub_command.topic_name} (wait_for_sources)')]
+
     def _start_wait_reasons(self) -> list:
         """What step 0 still waits for, in words with the DDS matches (empty: nothing)."""
-        p, why = self._p, []
-        have = self.pub_state.get_subscription_count()
-        if have < p['wait_for_subscribers']:
-            why.append(f"{have} of {p['wait_for_subscribers']} listeners on "
-                       f'{self.pub_state.topic_name} (wait_for_subscribers)')
-        for needed, seen, sub, what in (
-                (p['require_wind'], self._wind_seen, self._sub_wind, 'require_wind'),
-                (p['require_sea_state'], self._sea_seen, self._sub_sea, 'require_sea_state')):
-            if needed and not seen:
-                why.append(f'a first message on {sub.topic_name} '
-                           f'(matched publishers: {sub.get_publisher_count()}; {what})')
-        missing = [n for n in self._wait_sources if n not in self._step0_sources]
-        if missing:
-            why.append(f"an answer to state 0 from {', '.join(repr(n) for n in missing)} on "
-                       f'{self._sub_command.topic_name} (wait_for_sources)')
+        why = [what() for met, what in self._start_conditions() if not met]
+        # Both modes wait for the active controller's first answer (lockstep in its tick).
         if not self.core.ever_answered:
             why.append(f"a first command from '{self.core.controller}' on "
                        f'{self._sub_command.topic_name} '
