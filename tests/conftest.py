@@ -113,6 +113,13 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = 1
 
 
+def pytest_unconfigure(config):
+    # The domain is this session's until every node of it has stopped (sessionfinish, above);
+    # closed here, not left to the interpreter's exit (a ResourceWarning there).
+    if _domain_lock is not None:
+        _domain_lock.close()
+
+
 @pytest.fixture
 def rclpy_context():
     """An initialised rclpy Context of its own, shut down after the test."""

@@ -1,5 +1,6 @@
 """The training MDP (training/env.py): gymnasium API, reward, termination, shared observation."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -14,7 +15,13 @@ from kcs_sim.model import initial_state
 
 
 def test_env_checker_passes():
-    check_env(ShipWaypointEnv(), skip_render_check=True)
+    """gymnasium's checker finds the API sound; its only remarks are on the observation's
+    bounds of +-inf, which are deliberate (the errors and distances have no bound)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        check_env(ShipWaypointEnv(), skip_render_check=True)
+    remarks = [str(w.message) for w in caught]
+    assert all('observation space m' in r and 'infinity' in r for r in remarks), remarks
 
 
 def test_paper_reward_values():
