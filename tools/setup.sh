@@ -91,9 +91,13 @@ if [ ! -f "$build_stamp" ] || [ ! -f "$ws/install/setup.bash" ] \
     export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
   fi
   start=$(date +%s)
+  # colcon warns that the venv on AMENT_PREFIX_PATH has no local_setup.* files: true and
+  # harmless in the wheels environment (the wheels ship no setup scripts), so that one line
+  # is dropped; every other message of colcon's still reaches stderr.
   (cd "$ws" && colcon --log-base log build --symlink-install \
       --event-handlers console_direct- console_stderr+ \
-      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >/dev/null) || {
+      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >/dev/null \
+      2> >(grep -v "in the environment variable AMENT_PREFIX_PATH doesn't contain any 'local_setup" >&2)) || {
     echo "[setup] colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }
   touch "$build_stamp"
   log "colcon build done in $(( $(date +%s) - start )) s"
