@@ -489,7 +489,8 @@ class _Swap:
             # requested_at_time_s: what the user asked for (--swap-at-s)
             self.record = {'at_time_s': t, 'requested_at_time_s': self.at_s,
                            'from': self.from_name, 'to': self.to_name}
-            log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s')
+            log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s '
+                f'(asked for at {self.at_s:.1f} s)')
             if self.at_step is not None and not monitor.resume_simulator(
                     self.resume_max_steps or 0):
                 raise RuntimeError(f'the simulator, halted at step {self.at_step} for the '
