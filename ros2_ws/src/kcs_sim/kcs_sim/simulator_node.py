@@ -343,9 +343,9 @@ class SimulatorNode(Node):
         return ready
 
     def _start_conditions(self) -> list:
-        """Step 0's conditions as (met, what): ``what()`` says what an unmet one waits for, in
-        words with the DDS matches. Only a report calls it, as it queries the graph; the
-        conditions themselves are cheap enough for every tick at step 0."""
+        """Step 0's conditions as (met, what), checked on every tick at step 0; ``what()`` says
+        what an unmet one waits for, in words with the DDS matches (only a report calls it:
+        it queries the graph)."""
         p = self._p
         have = self.pub_state.get_subscription_count()
         missing = [n for n in self._wait_sources if n not in self._step0_sources]
