@@ -49,13 +49,14 @@ def _step_s() -> float:
 
 
 def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatch):
-    """In real time (as the demo's swap run; in lockstep the ship runs ahead of the runner and
-    may finish before the swap), PD-ILOS -> DDPG at step 20 of about 55."""
+    """In real time (as the demo's swap run), PD-ILOS -> DDPG at step 20 of about 55."""
     summary, run, sim_log = _run(tmp_path, monkeypatch, 'swap', SWAP_SCENARIO, mode='realtime',
                                  speed_up=SWAP_SPEED_UP, swap_at_s=20 * _step_s(),
                                  swap_to='ddpg')
     assert summary['completed'] and summary['end_reason'] == 'finished', summary
-    assert summary['controller'] == 'pd->ddpg' and summary['swap']['at_step'] >= 20, summary
+    # The simulator swaps itself at the step: exactly there in real time too (a swap made when
+    # the runner saw the time landed 0-2 steps late at 200x).
+    assert summary['controller'] == 'pd->ddpg' and summary['swap']['at_step'] == 20, summary
     # What was asked for stays the request (not the time the runner made it).
     assert summary['swap']['requested_at_time_s'] == 20 * _step_s(), summary
     assert 'set at step' in sim_log, sim_log[-2000:]
@@ -93,7 +94,7 @@ class SwapAt:
 
 
 def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_path, monkeypatch):
-    """Lockstep: the simulator halts at the swap's step, the runner swaps, the run goes on; every
+    """Lockstep: the simulator swaps itself at the swap's step (swap_to, swap_at_step); every
     controller answered state 0 first (wait_for_sources). The bag equals, to 1e-9 L, the
     in-process run that switches from PD-ILOS to DDPG at that step."""
     import numpy as np
@@ -108,7 +109,7 @@ def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_pat
                                  swap_at_s=at * _step_s(), swap_to='ddpg')
     assert summary['completed'] and summary['swap']['at_step'] == at, summary
     assert summary['swap']['requested_at_time_s'] == at * _step_s(), summary
-    assert f'max_steps={at} reached' in sim_log and 'running again' in sim_log, sim_log[-3000:]
+    assert f"now obeying controller 'ddpg' (from step {at})" in sim_log, sim_log[-3000:]
     steering = [str(name) for name in run.state.controller[1:]]
     assert set(steering[:at]) == {'pd'} and set(steering[at:]) == {'ddpg'}, steering
     ref = run_closed_loop(SWAP_SCENARIO, SwapAt(PDILOSController(), DDPGController.from_file(),

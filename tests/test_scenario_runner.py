@@ -90,6 +90,9 @@ class FakeMonitor:
         self.halts = 0        # halt_simulator calls
         self.halt_accepted = True
 
+    def steering_at(self, step):
+        return self.controller
+
     def halt_simulator(self):
         self.halts += 1
         if self.halt_accepted and self.simulator is not None:
@@ -173,99 +176,67 @@ def test_a_stalled_run_is_not_halted_and_a_refused_halt_is_reported():
     assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
 
 
-class SwapMonitor:
-    """A running graph as `_watch` sees it: statuses of step ``step`` (advancing one a spin),
-    a simulator that refuses the swap ``refusals`` times (the new controller not heard yet),
-    then finishes the path at ``finish_at``."""
+def test_a_swap_run_has_the_simulator_swap_itself_at_the_step():
+    """Both controllers run and answer state 0 first; the simulator obeys the new one from the
+    swap's step (swap_to, swap_at_step), sails on at the path end (the runner halts it)."""
+    from pathlib import Path
 
-    def __init__(self, refusals: int, finish_at: int = 40):
-        from kcs_interfaces.msg import GuidanceStatus
+    from kcs_bringup.scenario_runner import first_step_at, graph_nodes
+    from kcs_guidance.paths import load_scenario
+    from kcs_sim.simulator_node import STEP_PERIOD_S
 
-        self.controller, self.refusals, self.finish_at = 'pd', refusals, finish_at
-        self.asked, self.count, self.finished = [], 0, False
-        self.last_status = GuidanceStatus(step=0)
-
-    def missing_nodes(self, names):
-        return []
-
-    def spin_for(self, seconds):
-        self.count += 1
-        self.last_status.step = self.count
-        self.finished = self.count >= self.finish_at
-
-    def sim_time_s(self):
-        return 5.0 * self.last_status.step
-
-    def resume_simulator(self, max_steps):
-        self.resumed = (self.last_status.step, max_steps)
-        return True
-
-    def set_controller(self, name):
-        self.asked.append(self.last_status.step)
-        if len(self.asked) <= self.refusals:
-            return False, "no controller publishes under 'ddpg' (sources heard: 'pd')"
-        self.controller = name
-        return True, ''
+    at = first_step_at(700.0, 'swap time')
+    assert (at - 1) * STEP_PERIOD_S < 700.0 <= at * STEP_PERIOD_S
+    nodes = {exe: params for _, exe, params in graph_nodes(
+        load_scenario('ellipse_calm'), 'pd', Path('/tmp/x'), swap=('ddpg', at))}
+    assert {'pd_controller', 'ilos', 'agent'} <= set(nodes)
+    sim = nodes['simulator']
+    assert (sim['swap_to'], sim['swap_at_step'], sim['controller']) == ('ddpg', at, 'pd')
+    assert sim['wait_for_sources'] == 'pd,ddpg' and sim['at_path_end'] == 'continue'
+    plain = {exe: params for _, exe, params in graph_nodes(
+        load_scenario('ellipse_calm'), 'pd', Path('/tmp/x'))}
+    assert 'swap_to' not in plain['simulator'] and 'agent' not in plain
 
 
-class LiveProcess:
-    def alive(self):
-        return True
+@pytest.mark.ros
+def test_the_monitor_follows_the_controller_that_steers_each_step():
+    """From the swap's step on, the old controller's statuses (it answers every state) are not
+    the run's: a 'finished' of PD-ILOS after the swap must not end a run that DDPG steers."""
+    from kcs_bringup.scenario_runner import Monitor
+    from kcs_interfaces.msg import GuidanceStatus
+
+    monitor = Monitor('pd', swap=('ddpg', 10))
+    try:
+        assert [monitor.steering_at(k) for k in (0, 9, 10, 11)] == ['pd', 'pd', 'ddpg', 'ddpg']
+        monitor._on_status('pd', GuidanceStatus(step=9))
+        monitor._on_status('ddpg', GuidanceStatus(step=9))
+        assert monitor.count == 1 and monitor.last_status.step == 9
+        monitor._on_status('pd', GuidanceStatus(step=12, finished=True))
+        assert not monitor.finished and monitor.count == 1
+        monitor._on_status('ddpg', GuidanceStatus(step=12))
+        monitor._on_status('ddpg', GuidanceStatus(step=13, finished=True))
+        assert monitor.finished and monitor.count == 3 and monitor.last_status.step == 13
+    finally:
+        monitor.close()
 
 
-def test_a_refused_swap_is_asked_again_and_one_refused_too_long_names_the_reason(monkeypatch):
-    import kcs_bringup.scenario_runner as runner
+@pytest.mark.parametrize('steps,made', [(30, True), (20, False), (12, False)])
+def test_a_swap_the_run_ended_before_is_reported_as_not_done(steps, made):
+    """A run that ended at or before the swap's step never applied the new controller's
+    command: the summary says so (swap_not_done, a warning) and the run is the old one's."""
+    from kcs_bringup.scenario_runner import _add_swap
 
-    from types import SimpleNamespace
+    from kcs_sim.simulator_node import STEP_PERIOD_S
 
-    # The runner's clock only: 1 s a call.
-    monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
-    monitor = SwapMonitor(refusals=2)
-    reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
-                                   runner._Swap(50.0, 'pd', 'ddpg'), lambda *a: None)
-    assert reason == 'finished' and record['to'] == 'ddpg' and monitor.controller == 'ddpg'
-    assert record['requested_at_time_s'] == 50.0 and record['at_time_s'] >= 50.0, record
-    assert len(monitor.asked) == 3 and monitor.asked[0] == 10   # from t = 50 s: step 10 on
-    # Still refused after SWAP_TIMEOUT_S: the run ends with the simulator's reason.
-    monitor = SwapMonitor(refusals=10**6, finish_at=10**6)
-    with pytest.raises(RuntimeError, match=r"could not swap the controller to 'ddpg' in 30 s: "
-                                           r'no controller publishes'):
-        runner._watch(monitor, {'simulator': LiveProcess()}, 10**6, 1e9,
-                      runner._Swap(50.0, 'pd', 'ddpg'), lambda *a: None)
-    assert runner.SWAP_TIMEOUT_S == 30.0 and 5 < len(monitor.asked) < 40
-
-
-@pytest.mark.parametrize('swap_at_s,not_done', [
-    (50.0, "refused by the simulator: no controller publishes under 'ddpg'"),
-    (10**6, 'the run ended before the swap time')])
-def test_a_swap_the_run_ended_before_is_reported_as_not_done(monkeypatch, swap_at_s, not_done):
-    """A lockstep ship can finish before a new controller is heard (seen: 4 of 5 lockstep runs
-    swapping to DDPG at step 20 of quadrant_1): the record says so, with the reason."""
-    from types import SimpleNamespace
-
-    import kcs_bringup.scenario_runner as runner
-
-    monkeypatch.setattr(runner, 'time', SimpleNamespace(monotonic=iter(range(10**6)).__next__))
-    monitor = SwapMonitor(refusals=10**6, finish_at=20)
-    reason, record = runner._watch(monitor, {'simulator': LiveProcess()}, 1000, 1e9,
-                                   runner._Swap(swap_at_s, 'pd', 'ddpg'), lambda *a: None)
-    assert reason == 'finished' and monitor.controller == 'pd'
-    assert record['not_done'].startswith(not_done), record
-    assert (record['requested_at_time_s'], record['from'], record['to']) == (swap_at_s, 'pd',
-                                                                             'ddpg')
-    # Without a swap asked for, there is no record at all.
-    assert runner._watch(SwapMonitor(0, finish_at=3), {}, 1000, 1e9, None, print) == \
-        ('finished', None)
-
-
-def test_a_lockstep_swap_is_made_at_its_step_and_the_simulator_run_on():
-    """Lockstep: the simulator halts at the swap's step (max_steps); the swap is made once that
-    step's status is in, then the simulator runs on up to the time limit's step."""
-    import kcs_bringup.scenario_runner as runner
-
-    monitor = SwapMonitor(refusals=0)
-    reason, record = runner._watch(monitor, {}, 1000, 1e9,
-                                   runner._Swap(50.0, 'pd', 'ddpg', at_step=12,
-                                                resume_max_steps=1000), lambda *a: None)
-    assert reason == 'finished' and record['to'] == 'ddpg'
-    assert monitor.asked == [12] and monitor.resumed == (12, 1000)
+    record = {'at_time_s': 20 * STEP_PERIOD_S, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
+              'requested_at_time_s': 110.0}
+    summary, said = {'steps': steps, 'controller': 'pd'}, []
+    _add_swap(summary, 'pd', ('ddpg', 20), 110.0, said.append)
+    if made:
+        assert summary['swap'] == record and summary['controller'] == 'pd->ddpg' and not said
+    else:
+        assert 'swap' not in summary and summary['controller'] == 'pd'
+        assert summary['swap_not_done'] == {
+            'requested_at_time_s': 110.0, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
+            'not_done': f"the run ended at step {steps}, before the swap's step 20"}
+        assert len(said) == 1 and 'was not made' in said[0]

@@ -312,6 +312,52 @@ def test_step_zero_waits_for_every_source_named(node_process, ros_node):
     assert {s.controller for s in pd.states[1:]} == {'pd'}
 
 
+def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_node):
+    """swap_to ddpg, swap_at_step 5: the commands of steps 0..4 are PD's, from step 5 on
+    DDPG's (state k + 1 names the source applied at step k), the log says so, and the
+    `controller` parameter then says 'ddpg' (the swap goes through it)."""
+    both = ScriptedController(ros_node, {'pd': lambda k: 0.0, 'ddpg': lambda k: 0.1},
+                              sources=('pd', 'ddpg'))
+    sim = node_process('kcs_sim', 'simulator', params={'swap_to': 'ddpg', 'swap_at_step': 5})
+    assert both.wait_steps(ros_node.executor_, 9), both.report() + sim.output()
+    applied = {s.step: (s.controller, round(s.rudder_command_rad, 6)) for s in both.states}
+    assert [applied[k] for k in range(1, 10)] == [('pd', 0.0)] * 5 + [('ddpg', 0.1)] * 4, \
+        applied
+    assert roskit.wait_until(lambda: "now obeying controller 'ddpg' (from step 5)"
+                             in sim.output(), 30, executor=ros_node.executor_), sim.output()
+    res = subprocess.run([roskit.ros2_command(), 'param', 'get', '/simulator', 'controller'],
+                         capture_output=True, text=True, timeout=60)
+    assert 'ddpg' in res.stdout, (res.stdout, res.stderr)
+
+
+def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_node):
+    """max_steps 3 halts a lockstep run at step 3; `ros2 param set ... max_steps 6` lets it
+    run on to step 6 (a pause at a step), and the log says both."""
+    ctrl = ScriptedController(ros_node, lambda k: 0.0)
+    sim = node_process('kcs_sim', 'simulator', params={'max_steps': 3})
+    assert ctrl.wait_steps(ros_node.executor_, 3), ctrl.report() + sim.output()
+    assert roskit.wait_until(lambda: 'max_steps=3 reached' in sim.output(), 30,
+                             executor=ros_node.executor_), sim.output()
+    assert max(st.step for st in ctrl.states) == 3
+    res = subprocess.run([roskit.ros2_command(), 'param', 'set', '/simulator', 'max_steps',
+                          '6'], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    assert ctrl.wait_steps(ros_node.executor_, 6), ctrl.report() + sim.output()
+    assert roskit.wait_until(lambda: 'max_steps=6 reached' in sim.output(), 30,
+                             executor=ros_node.executor_), sim.output()
+    assert 'running again' in sim.output() and max(st.step for st in ctrl.states) == 6
+
+
+@pytest.mark.parametrize('params', [{'swap_to': 'ddpg'}, {'swap_at_step': 5},
+                                    {'swap_to': 'pd,ddpg', 'swap_at_step': 5}])
+def test_a_half_or_bad_scheduled_swap_is_refused_at_start(params):
+    args = [a for name, value in params.items() for a in ('-p', f'{name}:={value}')]
+    res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',
+                          *args], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert "invalid parameter" in res.stderr and 'swap_to' in res.stderr, res.stderr
+
+
 @pytest.mark.parametrize('bad', ['pd,,ddpg', 'ddpg,'])
 def test_a_bad_source_list_is_refused_at_start(bad):
     res = subprocess.run([roskit.ros2_command(), 'run', 'kcs_sim', 'simulator', '--ros-args',

@@ -82,12 +82,13 @@ def namespace_ros_args(namespace: str) -> List[str]:
 
 
 def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
-                speed_up: float = 1.0, extra_controllers: bool = False,
+                speed_up: float = 1.0, swap: Optional[Tuple[str, int]] = None,
                 agent_model: Optional[str] = None, namespace: str = '',
                 max_steps: int = 0) -> List[tuple]:
     """(package, executable, params) of every node of one run (in ``namespace``: the
     simulator's finished topic is the namespace's; ``max_steps``: the simulator halts at that
-    step, 0 = never)."""
+    step, 0 = never; ``swap`` (controller, step): every controller runs, and the simulator
+    obeys that one from that step on)."""
     sim = {
         'initial_x_north_m': scenario.start_x_L * c.L_M,
         'initial_y_east_m': scenario.start_y_L * c.L_M,
@@ -111,19 +112,21 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         nodes.append(('kcs_sim', 'wind', {'speed_mps': float(scenario.wind_speed_mps),
                                           'from_direction_deg': float(scenario.wind_from_deg)}))
     agent = {} if agent_model is None else {'model': agent_model}
-    if controller == 'pd' or extra_controllers:
+    if controller == 'pd' or swap:
         nodes += [('kcs_guidance', 'ilos', {}), ('kcs_guidance', 'pd_controller', {})]
-    if controller == 'ddpg' or extra_controllers:
+    if controller == 'ddpg' or swap:
         nodes.append(('kcs_drl_agent', 'agent', agent))
     # Nobody may miss the start: the simulator holds step 0 until every node that listens to the
     # ship state (the recorder, the controllers) is matched.
-    if not extra_controllers:
+    if not swap:
         sim['finished_topic'] = namespace + STATUS_TOPICS[controller]
     else:
         sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
         # Both controllers follow the run from state 0 (an agent that got its path late would
         # start from a later state, and a swap to it could be refused).
         sim['wait_for_sources'] = ','.join(CONTROLLERS)   # their command sources
+        # The simulator swaps itself at the step: exact in lockstep and in real time.
+        sim['swap_to'], sim['swap_at_step'] = swap[0], int(swap[1])
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
                                       if exe in ('recorder', 'ilos', 'pd_controller', 'agent'))
     nodes.append(('kcs_sim', 'simulator', sim))
@@ -142,7 +145,8 @@ class Monitor:
     second and stop it late.
     """
 
-    def __init__(self, controller: str, namespace: str = ''):
+    def __init__(self, controller: str, namespace: str = '',
+                 swap: Optional[Tuple[str, int]] = None):
         import rclpy
         from kcs_interfaces.msg import GuidanceStatus
         from kcs_sim.node_utils import QOS_HISTORY
@@ -155,6 +159,7 @@ class Monitor:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.controller = controller
+        self.swap = swap   # (controller, step): the simulator obeys it from that step on
         self.last_status = None
         self.count = 0
         self.finished = False
@@ -170,9 +175,15 @@ class Monitor:
         seen = {f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces()}
         return [n for n in names if f'{self.namespace}/{n}' not in seen]
 
+    def steering_at(self, step: int) -> str:
+        """The controller whose commands the simulator applies at ``step``."""
+        if self.swap is not None and step >= self.swap[1]:
+            return self.swap[0]
+        return self.controller
+
     def _on_status(self, name: str, msg) -> None:
         self.statuses[name] = msg
-        if name != self.controller:
+        if name != self.steering_at(msg.step):
             return
         self.last_status = msg
         self.count += 1
@@ -211,18 +222,6 @@ class Monitor:
             return bool(result.successful), result.reason
         finally:
             self.node.destroy_client(client)
-
-    def set_controller(self, name: str) -> Tuple[bool, str]:
-        """Swap the simulator's controller through its parameter service: (done, why not)."""
-        ok, why = self._set_simulator_parameter('controller', name)
-        if ok:
-            self.controller = name
-            self.finished = bool(getattr(self.statuses.get(name), 'finished', False))
-        return ok, why
-
-    def resume_simulator(self, max_steps: int) -> bool:
-        """Let a simulator that ``max_steps`` halted run on, up to ``max_steps`` (0: no limit)."""
-        return self._set_simulator_parameter('max_steps', int(max_steps))[0]
 
     def halt_simulator(self) -> bool:
         """Stop the simulator advancing now: its ``max_steps`` set to the last step seen
@@ -291,7 +290,12 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
         if not stuck or attempt == attempts:
             summary['attempts'] = attempt
             if 'swap' in summary:
-                summary['swap'] = recorded_swap(out, summary['swap'], log)
+                made = recorded_swap(out, summary['swap'], log)
+                if made is None:
+                    _swap_not_made(summary, summary.pop('swap'), 'the recording shows no '
+                                   "swap (the simulator's log says why)", log)
+                else:
+                    summary['swap'] = made
             if stuck:
                 log(f'  {out.name}: the graph never started in {attempts} attempts')
             with open(out / 'run.yaml', 'w') as f:
@@ -342,9 +346,10 @@ def simulator_steps(proc: Optional[NodeProcess]) -> Optional[int]:
     return int(hits[-1]) if hits else None
 
 
-def recorded_swap(bag: Path, requested: dict, log=print) -> dict:
+def recorded_swap(bag: Path, requested: dict, log=print) -> Optional[dict]:
     """The swap as the recording shows it: the step where the new controller's first command
-    applied (`compare.controller_swaps`), so that run.yaml, the demo and the report agree."""
+    applied (`compare.controller_swaps`), so that run.yaml, the demo and the report agree;
+    None if it shows none, ``requested`` if it cannot be read."""
     from kcs_bringup.compare import controller_swaps
     from kcs_recording import bag_io
 
@@ -355,7 +360,7 @@ def recorded_swap(bag: Path, requested: dict, log=print) -> dict:
         return requested
     swaps = controller_swaps(state.time_s, state.controller, state.step)
     if not swaps:
-        return requested
+        return None
     first = swaps[0]
     return {'at_time_s': first['at_time_s'], 'at_step': first['at_step'],
             'from': first['from'], 'to': first['to'],
@@ -386,27 +391,29 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
         # Generous: the path length at design speed, three times over, plus 10 minutes.
         time_limit_s = 3.0 * scenario.length_L * c.TIME_SCALE_S + 600.0
     limit_steps = first_step_at(time_limit_s)
-    # In lockstep the ship runs ahead of the runner: the simulator halts at the swap's step
-    # (max_steps), the runner swaps and lets it run on (_Swap); exact, as in-process.
-    swap_step = first_step_at(swap_at_s, 'swap time') if swap and mode == 'lockstep' else None
+    # The simulator swaps itself at the swap's step (swap_to, swap_at_step): exact in both
+    # modes, as in-process (a swap made when the runner saw the time came late, in lockstep by
+    # tens of steps, since the ship runs ahead of the runner).
+    swap_plan = (swap_to, first_step_at(swap_at_s, 'swap time')) if swap else None
+    if swap_plan is not None:
+        log(f'  swap {controller} -> {swap_to} at step {swap_plan[1]} (t = '
+            f'{swap_plan[1] * STEP_PERIOD_S:.1f} s, the first step at or past {swap_at_s:.1f} s)')
     out = Path(out)
     if out.exists():
         raise FileExistsError(f'{out} exists: choose another --out or remove it')
     out.parent.mkdir(parents=True, exist_ok=True)
     nodes = graph_nodes(scenario, controller, out, mode=mode, speed_up=speed_up,
-                        extra_controllers=swap, agent_model=agent_model, namespace=namespace,
-                        max_steps=min(limit_steps, swap_step or limit_steps))
+                        swap=swap_plan, agent_model=agent_model, namespace=namespace,
+                        max_steps=limit_steps)
     log_dir = Path(os.environ.get('KCS_LOG_DIR', out.parent / 'logs')) / out.name
-    monitor = Monitor(controller, namespace)
+    monitor = Monitor(controller, namespace, swap=swap_plan)
     procs: Dict[str, NodeProcess] = {}
     wall0 = time.monotonic()
     try:
         for package, exe, params in nodes:
             procs[exe] = NodeProcess(package, exe, params=params, log_dir=log_dir,
                                      ros_args=namespace_ros_args(namespace))
-        reason, swap_record = _watch(monitor, procs, limit_steps, stall_timeout_s,
-                                     _Swap(swap_at_s, controller, swap_to, swap_step,
-                                           limit_steps) if swap else None, log)
+        reason = _watch(monitor, procs, limit_steps, stall_timeout_s, log)
         wall = time.monotonic() - wall0
         _end_run(monitor, procs, reason, swap, log)
     finally:
@@ -415,33 +422,44 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
     if namespace:
         summary['namespace'] = namespace
-    if swap_record is not None:
-        _add_swap(summary, swap_record, log)
+    if swap_plan is not None:
+        _add_swap(summary, controller, swap_plan, swap_at_s, log)
     return summary
 
 
-def _add_swap(summary: dict, record: dict, log) -> None:
-    """The swap into the run summary: ``swap`` (and the controller 'from->to'), or, for one
-    asked for and never made (the path ended first, or the new controller was not heard in
-    time), ``swap_not_done`` with the reason and a warning, so that the run is mistaken
-    neither for a swap run nor for a plain one."""
-    if 'not_done' in record:
-        summary['swap_not_done'] = record
-        log(f"  warning: the swap to {record['to']!r} requested at t = "
-            f"{record['requested_at_time_s']:.1f} s was not made: {record['not_done']}")
+def _add_swap(summary: dict, controller: str, swap_plan: Tuple[str, int],
+              requested_at_time_s: float, log) -> None:
+    """The swap ``swap_plan`` (to, step) from ``controller`` into the run summary: ``swap``
+    (and the controller 'from->to'), or, for a run that ended before the swap's step,
+    ``swap_not_done`` with the reason and a warning, so that the run is mistaken neither for a
+    swap run nor for a plain one. Where the recording puts the swap is read after the run
+    (:func:`recorded_swap`)."""
+    to, at_step = swap_plan
+    record = {'at_time_s': at_step * STEP_PERIOD_S, 'at_step': at_step, 'from': controller,
+              'to': to, 'requested_at_time_s': requested_at_time_s}
+    if summary['steps'] <= record['at_step']:
+        _swap_not_made(summary, record, f"the run ended at step {summary['steps']}, before "
+                                        f"the swap's step {record['at_step']}", log)
     else:
         summary['swap'] = record
         summary['controller'] = f"{record['from']}->{record['to']}"
+
+
+def _swap_not_made(summary: dict, record: dict, why: str, log) -> None:
+    """``swap_not_done`` (what was asked for, and ``why`` not) and a warning; the run is the
+    first controller's."""
+    summary['swap_not_done'] = {k: v for k, v in record.items()
+                                if k in ('requested_at_time_s', 'at_step', 'from', 'to')}
+    summary['swap_not_done']['not_done'] = why
+    summary['controller'] = record['from']
+    log(f"  warning: the swap to {record['to']!r} requested at t = "
+        f"{record['requested_at_time_s']:.1f} s was not made: {why}")
 
 
 #: Wall seconds the graph's nodes may take to appear before the run counts as stalled. A node
 #: still starting is not a stall: under load the agent's imports (torch) alone took 7 s and
 #: the 15 s stall clock, counted from the first process start, ended a run in the soak.
 START_TIMEOUT_S = 180.0
-
-#: Wall seconds a swap the simulator refuses (the new controller not heard yet) is asked again.
-SWAP_TIMEOUT_S = 30.0
-
 
 def first_step_at(time_s: float, what: str = 'time limit') -> int:
     """The first step whose time is at or past ``time_s`` [s] of simulated time (a time
@@ -453,68 +471,9 @@ def first_step_at(time_s: float, what: str = 'time limit') -> int:
     return max(1, min(10**9, math.ceil(time_s / STEP_PERIOD_S - 1e-9)))
 
 
-class _Swap:
-    """A controller swap asked for at ``at_s`` [s] simulated time, from ``from_name`` to
-    ``to_name``: made once the time has come, asked again while the simulator refuses it (the
-    new controller not heard yet) until ``SWAP_TIMEOUT_S`` has passed, then a RuntimeError
-    with the simulator's reason.
-
-    Lockstep (``at_step``): the simulator was started with ``max_steps`` = ``at_step`` and
-    halts there; the swap is made once the controller's status of that step arrived, and the
-    simulator is let run on (``max_steps`` = ``resume_max_steps``, the time limit's step). The
-    commands of steps 0..at_step-1 are the old controller's, from at_step on the new one's.
-    """
-
-    def __init__(self, at_s: float, from_name: str, to_name: str,
-                 at_step: Optional[int] = None, resume_max_steps: Optional[int] = None):
-        self.at_s, self.from_name, self.to_name = at_s, from_name, to_name
-        self.at_step, self.resume_max_steps = at_step, resume_max_steps
-        self.record: Optional[dict] = None
-        self.refusal = 'the run ended before the swap time'
-        self._refused_at: Optional[float] = None
-        self._retry_at = 0.0
-
-    def _due(self, monitor: Monitor, t: float) -> bool:
-        if self.at_step is None:
-            return t >= self.at_s
-        return monitor.last_status is not None and monitor.last_status.step >= self.at_step
-
-    def poll(self, monitor: Monitor, t: float, now: float, log) -> None:
-        """At simulated time ``t`` [s] and wall time ``now`` [s]: make the swap if due."""
-        if self.record is not None or now < self._retry_at or not self._due(monitor, t):
-            return
-        done, why = monitor.set_controller(self.to_name)
-        if done:
-            # at_time_s: when it was made (the recording's step replaces it, recorded_swap);
-            # requested_at_time_s: what the user asked for (--swap-at-s)
-            self.record = {'at_time_s': t, 'requested_at_time_s': self.at_s,
-                           'from': self.from_name, 'to': self.to_name}
-            log(f'  swap {self.from_name} -> {self.to_name} requested at t = {t:.1f} s '
-                f'(asked for at {self.at_s:.1f} s)')
-            if self.at_step is not None and not monitor.resume_simulator(
-                    self.resume_max_steps or 0):
-                raise RuntimeError(f'the simulator, halted at step {self.at_step} for the '
-                                   'swap, did not accept max_steps to run on')
-            return
-        self.refusal = f'refused by the simulator: {why}'
-        self._refused_at = now if self._refused_at is None else self._refused_at
-        if now - self._refused_at > SWAP_TIMEOUT_S:
-            raise RuntimeError(f'could not swap the controller to {self.to_name!r} in '
-                               f'{SWAP_TIMEOUT_S:g} s: {why}')
-        self._retry_at = now + 0.2
-
-    def outcome(self) -> dict:
-        """The swap record, or what was asked for with ``not_done``: why it was not made."""
-        return self.record if self.record is not None else {
-            'requested_at_time_s': self.at_s, 'from': self.from_name, 'to': self.to_name,
-            'not_done': self.refusal}
-
-
 def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
-           stall_timeout_s: float, swap: Optional[_Swap], log) -> tuple:
-    """Spin the monitor until finished / time limit / stall: (end reason, swap record; with
-    ``not_done``, the reason, where a swap was asked for and the run ended before it was
-    made; None without a swap).
+           stall_timeout_s: float, log) -> str:
+    """Spin the monitor until finished / time limit / stall: the end reason.
 
     The time limit is the simulator's own (``max_steps`` = ``limit_steps``, set at its
     start): it halts there, exactly, and the run ends once the controller's status of that
@@ -527,9 +486,6 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
     last_count = 0
     t0 = last_change = time.monotonic()
     waiting_for, next_look = list(procs), 0.0
-    def ended(reason: str) -> tuple:
-        return reason, swap.outcome() if swap is not None else None
-
     while True:
         monitor.spin_for(0.05)
         now = time.monotonic()
@@ -538,21 +494,19 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
             last_change = now
             if waiting_for and now - t0 > START_TIMEOUT_S:
                 log(f'  nodes not in the graph after {START_TIMEOUT_S:g} s: {waiting_for}')
-                return ended('stalled')
+                return 'stalled'
         for name, proc in procs.items():
             if not proc.alive():
                 raise RuntimeError(f'node {name} exited with code {proc.proc.returncode}:\n'
                                    + proc.output()[-2000:])
-        if swap is not None:
-            swap.poll(monitor, monitor.sim_time_s(), now, log)
         if monitor.finished:
-            return ended('finished')
+            return 'finished'
         if monitor.last_status is not None and monitor.last_status.step >= limit_steps:
-            return ended('time_limit')
+            return 'time_limit'
         if monitor.count != last_count:
             last_count, last_change = monitor.count, time.monotonic()
         elif time.monotonic() - last_change > stall_timeout_s:
-            return ended('stalled')
+            return 'stalled'
 
 
 #: Wall seconds the simulator may take to halt after the finished status reached the runner.
@@ -601,7 +555,8 @@ def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
         else:
             state_ns = max(state_ns, int(sim['stamp_ns']))
     for topic, stamp_ns in ((m.TOPIC_STATE, state_ns),
-                            (STATUS_TOPICS[monitor.controller], status_ns)):
+                            (STATUS_TOPICS[monitor.steering_at(monitor.last_status.step)],
+                             status_ns)):
         if not monitor.recorder_has(topic, stamp_ns):
             log(f'  warning: the recorder did not confirm {topic} up to the end')
 
@@ -651,9 +606,8 @@ def main(argv=None) -> int:
                         help='simulated seconds before giving up: the simulator halts at the '
                              'first step at or past it (default: from the path length)')
     parser.add_argument('--swap-at-s', type=float, default=None,
-                        help='swap the controller at this simulated time [s]: in lockstep '
-                             'exactly at the first step at or past it (the simulator halts '
-                             'there for the swap), in real time when the runner sees it')
+                        help='swap the controller at the first step at or past this simulated '
+                             'time [s], exactly (the simulator swaps itself there)')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
     parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
     parser.add_argument('--namespace', default='',

@@ -21,9 +21,10 @@ Modes:
 runner can wait until the recorder holds the last state before it stops anything. Setting
 `max_steps` at run time to the current step or below halts the node at once (the runner ends
 a swap run, which sails on past the path end, that way; its time limit is `max_steps` from
-the start); raising it after such a halt lets the node run on (a lockstep swap: halted at its
-step, swapped, run on). `wait_for_sources` holds step 0 until each named command source
-answered it, so that every controller of a swap run follows it from its first state.
+the start); raising it after such a halt lets the node run on. `swap_to` and `swap_at_step`
+schedule a swap: from that step on the node obeys `swap_to` (it sets its own `controller`),
+exactly at that step in both modes. `wait_for_sources` holds step 0 until each named command
+source answered it, so that every controller of a swap run follows it from its first state.
 
 All logic is in :class:`kcs_sim.simulator_core.SimulatorCore`; this file converts.
 """
@@ -38,6 +39,7 @@ from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -110,6 +112,14 @@ PARAMS = [
               "(comma-separated, e.g. 'pd,ddpg') answered state 0 of this start or ~/reset, so "
               'that every controller of a swap run follows the run from its first state',
               read_only=True, check=_sources_problem),
+    ParamSpec('swap_to', '', 'A scheduled swap: the command source to obey from step '
+              "swap_at_step on, as a run-time set of 'controller' would (exact in both modes; "
+              'empty = none)', read_only=True,
+              check=lambda v: None if v == v.strip() and ',' not in v else
+              f"must be one source name, got '{v}'"),
+    ParamSpec('swap_at_step', 0, "The step from which swap_to is obeyed: its command is the "
+              "answer of swap_to to that step's state (0 = no scheduled swap) [steps]", 0, 10**9,
+              read_only=True),
     ParamSpec('start_wait_report_s', 10.0, 'Wall seconds at step 0 (after the start or a '
               '~/reset) before the simulator logs what it still waits for (listeners, wind, sea '
               'state, a first answer, with the publishers matched), then as often again',
@@ -181,6 +191,10 @@ class SimulatorNode(Node):
         self._halted = False
         self._halted_by_max_steps = False   # a halt that raising max_steps lifts
         self._wait_sources = _source_names(p['wait_for_sources'])   # validated: none empty
+        if bool(p['swap_to']) != bool(p['swap_at_step']):
+            raise StartupError("invalid parameters 'swap_to' and 'swap_at_step': a scheduled "
+                               'swap needs both (a source name and a step >= 1), got '
+                               f"'{p['swap_to']}' at step {p['swap_at_step']}")
         self._step0_sources = set()         # sources that answered state 0 of this start
         self._wind_seen = False
         self._sea_seen = False
@@ -285,10 +299,22 @@ class SimulatorNode(Node):
             return
         if self.core.step_index == 1:
             self.get_logger().info(f"running: step 0 -> 1 with '{record.source}'")
+        if self.core.step_index == self._p['swap_at_step'] and self._p['swap_to']:
+            self._scheduled_swap()
         if record.timed_out:
             self._warn_throttled('timeout', f"no answer from controller '{self.core.controller}'"
                                  f' (miss {self.core.command_timeouts}, {record.source})')
         self._publish()
+
+    def _scheduled_swap(self) -> None:
+        """At step swap_at_step, before its state is published: obey swap_to from this step on,
+        through the 'controller' parameter (its checks, its log, and `param get` tells the
+        truth). Refused (swap_to not heard), the run goes on under the old controller."""
+        name = self._p['swap_to']
+        result = self.set_parameters([Parameter('controller', Parameter.Type.STRING, name)])[0]
+        if not result.successful:
+            self.get_logger().warning(f"scheduled swap to '{name}' at step "
+                                      f'{self.core.step_index} not made: {result.reason}')
 
     # --- callbacks ----------------------------------------------------------------------
     def _on_command(self, msg: RudderCommand) -> None:
@@ -494,7 +520,7 @@ class SimulatorNode(Node):
         """A new ``max_steps`` at run time: at or below the current step, halt now (before the
         parameter service answers, one executor: whoever set it may at once ask ~/status for
         the last state and find it final); above it (or 0), lift a halt that max_steps made,
-        so that a lockstep run can be paused at a step, e.g. for a controller swap."""
+        so that a lockstep run can be paused at a step and let run on."""
         step = self.core.step_index
         if max_steps and step >= max_steps:
             if not self._halted:
