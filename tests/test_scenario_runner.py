@@ -220,23 +220,30 @@ def test_the_monitor_follows_the_controller_that_steers_each_step():
         monitor.close()
 
 
-@pytest.mark.parametrize('steps,made', [(30, True), (20, False), (12, False)])
-def test_a_swap_the_run_ended_before_is_reported_as_not_done(steps, made):
-    """A run that ended at or before the swap's step never applied the new controller's
-    command: the summary says so (swap_not_done, a warning) and the run is the old one's."""
-    from kcs_bringup.scenario_runner import _add_swap
-
+@pytest.mark.parametrize('steps,shown,not_done', [
+    (30, True, None), (20, False, "the run ended at step 20, before the swap's step 20"),
+    (12, False, "the run ended at step 12, before the swap's step 20"),
+    (30, False, "the recording shows no swap (the simulator's log says why)")])
+def test_a_swap_the_recording_does_not_show_is_reported_as_not_done(monkeypatch, steps, shown,
+                                                                    not_done):
+    """The planned swap is settled from the recording: shown, it is the run's swap; not shown
+    (the run ended at or before the swap's step, or the simulator did not make it), the
+    summary says so (swap_not_done, with the reason, and a warning) and the run is the old
+    controller's."""
+    import kcs_bringup.scenario_runner as runner
     from kcs_sim.simulator_node import STEP_PERIOD_S
 
-    record = {'at_time_s': 20 * STEP_PERIOD_S, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
-              'requested_at_time_s': 110.0}
-    summary, said = {'steps': steps, 'controller': 'pd'}, []
-    _add_swap(summary, 'pd', ('ddpg', 20), 110.0, said.append)
-    if made:
-        assert summary['swap'] == record and summary['controller'] == 'pd->ddpg' and not said
+    plan = {'at_time_s': 20 * STEP_PERIOD_S, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
+            'requested_at_time_s': 110.0}
+    monkeypatch.setattr(runner, 'recorded_swap',
+                        lambda bag, requested, log: dict(requested) if shown else None)
+    summary, said = {'steps': steps, 'controller': 'pd', 'swap': dict(plan)}, []
+    runner._settle_swap(summary, None, said.append)
+    if not_done is None:
+        assert summary['swap'] == plan and summary['controller'] == 'pd->ddpg' and not said
     else:
         assert 'swap' not in summary and summary['controller'] == 'pd'
         assert summary['swap_not_done'] == {
             'requested_at_time_s': 110.0, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
-            'not_done': f"the run ended at step {steps}, before the swap's step 20"}
+            'not_done': not_done}
         assert len(said) == 1 and 'was not made' in said[0]

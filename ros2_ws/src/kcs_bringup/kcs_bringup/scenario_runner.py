@@ -163,7 +163,6 @@ class Monitor:
         self.last_status = None
         self.count = 0
         self.finished = False
-        self.statuses = {}
         for name, topic in STATUS_TOPICS.items():
             self.node.create_subscription(
                 GuidanceStatus, namespace + topic, lambda msg, n=name: self._on_status(n, msg),
@@ -182,7 +181,6 @@ class Monitor:
         return self.controller
 
     def _on_status(self, name: str, msg) -> None:
-        self.statuses[name] = msg
         if name != self.steering_at(msg.step):
             return
         self.last_status = msg
@@ -290,12 +288,7 @@ def run_scenario(scenario_name: str, controller: str, out: Path, *, attempts: in
         if not stuck or attempt == attempts:
             summary['attempts'] = attempt
             if 'swap' in summary:
-                made = recorded_swap(out, summary['swap'], log)
-                if made is None:
-                    _swap_not_made(summary, summary.pop('swap'), 'the recording shows no '
-                                   "swap (the simulator's log says why)", log)
-                else:
-                    summary['swap'] = made
+                _settle_swap(summary, out, log)
             if stuck:
                 log(f'  {out.name}: the graph never started in {attempts} attempts')
             with open(out / 'run.yaml', 'w') as f:
@@ -422,38 +415,31 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     summary = _summary(scenario, controller, mode, reason, monitor, procs, wall, log)
     if namespace:
         summary['namespace'] = namespace
-    if swap_plan is not None:
-        _add_swap(summary, controller, swap_plan, swap_at_s, log)
+    if swap_plan is not None:   # the plan; run_scenario settles it from the recording
+        summary['swap'] = {'at_time_s': swap_plan[1] * STEP_PERIOD_S, 'at_step': swap_plan[1],
+                           'from': controller, 'to': swap_to, 'requested_at_time_s': swap_at_s}
     return summary
 
 
-def _add_swap(summary: dict, controller: str, swap_plan: Tuple[str, int],
-              requested_at_time_s: float, log) -> None:
-    """The swap ``swap_plan`` (to, step) from ``controller`` into the run summary: ``swap``
-    (and the controller 'from->to'), or, for a run that ended before the swap's step,
-    ``swap_not_done`` with the reason and a warning, so that the run is mistaken neither for a
-    swap run nor for a plain one. Where the recording puts the swap is read after the run
-    (:func:`recorded_swap`)."""
-    to, at_step = swap_plan
-    record = {'at_time_s': at_step * STEP_PERIOD_S, 'at_step': at_step, 'from': controller,
-              'to': to, 'requested_at_time_s': requested_at_time_s}
-    if summary['steps'] <= record['at_step']:
-        _swap_not_made(summary, record, f"the run ended at step {summary['steps']}, before "
-                                        f"the swap's step {record['at_step']}", log)
-    else:
-        summary['swap'] = record
-        summary['controller'] = f"{record['from']}->{record['to']}"
-
-
-def _swap_not_made(summary: dict, record: dict, why: str, log) -> None:
-    """``swap_not_done`` (what was asked for, and ``why`` not) and a warning; the run is the
-    first controller's."""
-    summary['swap_not_done'] = {k: v for k, v in record.items()
-                                if k in ('requested_at_time_s', 'at_step', 'from', 'to')}
+def _settle_swap(summary: dict, bag: Path, log) -> None:
+    """The planned swap (``summary['swap']``, from :func:`run_once`) as the recording shows it:
+    ``swap`` (:func:`recorded_swap`) and the controller 'from->to'; or, where the recording
+    shows none (the run ended at or before the swap's step, or the simulator did not make
+    it), ``swap_not_done`` with the reason and a warning, so that the run is mistaken neither
+    for a swap run nor for a plain one."""
+    plan = summary.pop('swap')
+    made = recorded_swap(bag, plan, log)
+    if made is not None:
+        summary['swap'], summary['controller'] = made, f"{made['from']}->{made['to']}"
+        return
+    why = (f"the run ended at step {summary['steps']}, before the swap's step "
+           f"{plan['at_step']}" if summary['steps'] <= plan['at_step']
+           else "the recording shows no swap (the simulator's log says why)")
+    summary['swap_not_done'] = {k: plan[k] for k in ('requested_at_time_s', 'at_step', 'from',
+                                                     'to')}
     summary['swap_not_done']['not_done'] = why
-    summary['controller'] = record['from']
-    log(f"  warning: the swap to {record['to']!r} requested at t = "
-        f"{record['requested_at_time_s']:.1f} s was not made: {why}")
+    log(f"  warning: the swap to {plan['to']!r} requested at t = "
+        f"{plan['requested_at_time_s']:.1f} s was not made: {why}")
 
 
 #: Wall seconds the graph's nodes may take to appear before the run counts as stalled. A node
@@ -461,10 +447,11 @@ def _swap_not_made(summary: dict, record: dict, why: str, log) -> None:
 #: the 15 s stall clock, counted from the first process start, ended a run in the soak.
 START_TIMEOUT_S = 180.0
 
+
 def first_step_at(time_s: float, what: str = 'time limit') -> int:
     """The first step whose time is at or past ``time_s`` [s] of simulated time (a time
-    limit's or a lockstep swap's: the simulator's ``max_steps``, at least 1). ValueError
-    naming ``what`` if it is not a positive number of seconds."""
+    limit's, the simulator's ``max_steps``, or a swap's, its ``swap_at_step``; at least 1).
+    ValueError naming ``what`` if it is not a positive number of seconds."""
     if not (time_s > 0.0 and math.isfinite(time_s)):
         raise ValueError(f'{what} must be a positive number of seconds, got {time_s!r}')
     # 1e-9: a time of exactly k steps (k * STEP_PERIOD_S) is step k, not k + 1.
