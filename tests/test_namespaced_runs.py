@@ -12,8 +12,8 @@ Replay: /ship1's bag replays into /ship3 and into the root at the same time, eac
 recorder of its own namespace; each new bag holds the same messages (CDR bytes) at the same
 bag times as the original.
 
-Real time: two namespaced ships on the ellipse at once (PD-ILOS in /ship1, DDPG in /ship2)
-at 50x real time; both complete, nothing reaches the root namespace, each track equals the
+Real time: two namespaced ships at once (quadrant_1 under PD-ILOS in /ship1, quadrant_2 under
+DDPG in /ship2) at 50x real time; both complete, nothing reaches the root namespace, each track equals the
 in-process run with the same late steps (read from the bag; tests/late_steps.py) to 1e-9 L,
 and so does its RMS cross-track error; its difference from the plain lockstep run's, which
 depends on how many steps the machine's load made late, is printed.
@@ -235,8 +235,10 @@ def test_a_namespaced_recording_replays_into_other_namespaces_identically(
 #: test_interactive.py at 100x with both cores busy.
 TRACK_ATOL_L = 1e-9
 REALTIME_SPEED_UP = 50.0
-REALTIME_RUNS = {'ship1': ('/ship1', 'ellipse_calm', 'pd'),
-                 'ship2': ('/ship2', 'ellipse_calm', 'ddpg')}
+# Single-waypoint paths (54 and 96 steps, 11 s of wall time at 50x; the ellipse's 260 steps
+# took 29 s): the checks are the same, step for step, on any path.
+REALTIME_RUNS = {'ship1': ('/ship1', 'quadrant_1', 'pd'),
+                 'ship2': ('/ship2', 'quadrant_2', 'ddpg')}
 
 
 def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:

@@ -315,7 +315,8 @@ def test_step_zero_waits_for_every_source_named(node_process, ros_node):
 def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_node):
     """swap_to ddpg, swap_at_step 5: the commands of steps 0..4 are PD's, from step 5 on
     DDPG's (state k + 1 names the source applied at step k), the log says so, and the
-    `controller` parameter then says 'ddpg' (the swap goes through it)."""
+    `controller` parameter then says 'ddpg' (the swap goes through it); a ~/reset sets it back
+    to 'pd', and the swap comes again at step 5."""
     both = ScriptedController(ros_node, {'pd': lambda k: 0.0, 'ddpg': lambda k: 0.1},
                               sources=('pd', 'ddpg'))
     sim = node_process('kcs_sim', 'simulator', params={'swap_to': 'ddpg', 'swap_at_step': 5})
@@ -328,6 +329,26 @@ def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_n
     res = subprocess.run([roskit.ros2_command(), 'param', 'get', '/simulator', 'controller'],
                          capture_output=True, text=True, timeout=60)
     assert 'ddpg' in res.stdout, (res.stdout, res.stderr)
+    # ~/reset starts the run again as it started: PD steers, and the swap comes again at 5.
+    from kcs_interfaces.srv import Reset
+
+    client = ros_node.create_client(Reset, '/simulator/reset')
+    assert client.wait_for_service(timeout_sec=30.0)
+    n = len(both.states)
+    future = client.call_async(Reset.Request(x_north_m=0.0, y_east_m=0.0, heading_rad=0.0,
+                                             surge_mps=0.0))
+    assert roskit.wait_until(future.done, 30, executor=ros_node.executor_)
+    assert future.result().success, future.result().message
+
+    def since_reset():   # the states from the reset's step 0 on (a step or two may be before)
+        zero = next((i for i in range(n, len(both.states)) if both.states[i].step == 0), None)
+        return [] if zero is None else both.states[zero:]
+
+    assert roskit.wait_until(lambda: any(st.step >= 9 for st in since_reset()), 30,
+                             executor=ros_node.executor_), both.report() + sim.output()
+    again = {st.step: (st.controller, round(st.rudder_command_rad, 6)) for st in since_reset()}
+    assert [again[k] for k in range(1, 10)] == [('pd', 0.0)] * 5 + [('ddpg', 0.1)] * 4, again
+    assert "reset: controller back to 'pd'" in sim.output(), sim.output()
 
 
 def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_node):

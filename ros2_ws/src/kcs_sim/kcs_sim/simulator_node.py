@@ -23,8 +23,9 @@ runner can wait until the recorder holds the last state before it stops anything
 a swap run, which sails on past the path end, that way; its time limit is `max_steps` from
 the start); raising it after such a halt lets the node run on. `swap_to` and `swap_at_step`
 schedule a swap: from that step on the node obeys `swap_to` (it sets its own `controller`),
-exactly at that step in both modes. `wait_for_sources` holds step 0 until each named command
-source answered it, so that every controller of a swap run follows it from its first state.
+exactly at that step in both modes; a ~/reset undoes it, and it comes again at its step.
+`wait_for_sources` holds step 0 until each named command source answered it, so that every
+controller of a swap run follows it from its first state.
 
 All logic is in :class:`kcs_sim.simulator_core.SimulatorCore`; this file converts.
 """
@@ -196,6 +197,7 @@ class SimulatorNode(Node):
                                'swap needs both (a source name and a step >= 1), got '
                                f"'{p['swap_to']}' at step {p['swap_at_step']}")
         self._step0_sources = set()         # sources that answered state 0 of this start
+        self._swapped_from = None           # the controller a scheduled swap replaced
         self._wind_seen = False
         self._sea_seen = False
         self._gated = False
@@ -310,11 +312,30 @@ class SimulatorNode(Node):
         """At step swap_at_step, before its state is published: obey swap_to from this step on,
         through the 'controller' parameter (its checks, its log, and `param get` tells the
         truth). Refused (swap_to not heard), the run goes on under the old controller."""
-        name = self._p['swap_to']
+        name, before = self._p['swap_to'], self.core.controller
         result = self.set_parameters([Parameter('controller', Parameter.Type.STRING, name)])[0]
         if not result.successful:
             self.get_logger().warning(f"scheduled swap to '{name}' at step "
                                       f'{self.core.step_index} not made: {result.reason}')
+        elif before != name:
+            self._swapped_from = before
+
+    def _undo_scheduled_swap(self) -> None:
+        """At ~/reset: the run starts again as it started, so a scheduled swap made in it
+        is undone (and comes again at its step), unless someone has set 'controller' since."""
+        before, self._swapped_from = self._swapped_from, None
+        if before is None or self.core.controller != self._p['swap_to']:
+            return
+        result = self.set_parameters([Parameter('controller', Parameter.Type.STRING,
+                                                before)])[0]
+        if result.successful:
+            self.get_logger().info(f"reset: controller back to '{before}'; the scheduled swap "
+                                   f"to '{self._p['swap_to']}' comes again at step "
+                                   f"{self._p['swap_at_step']}")
+        else:
+            self.get_logger().warning(f"reset: controller not set back to '{before}' "
+                                      f'({result.reason}); it stays '
+                                      f"'{self.core.controller}'")
 
     # --- callbacks ----------------------------------------------------------------------
     def _on_command(self, msg: RudderCommand) -> None:
@@ -489,6 +510,7 @@ class SimulatorNode(Node):
         u = request.surge_mps if request.surge_mps > 0.0 else None
         self.core.reset(self._initial_state(request.x_north_m, request.y_east_m,
                                             request.heading_rad, u))
+        self._undo_scheduled_swap()
         self._halted = self._halted_by_max_steps = False
         self._step0_sources.clear()
         self._path_end_logged = False
