@@ -1,11 +1,11 @@
-"""`run_scenario` runs that would sail on past their end, through the graph.
+"""`run_scenario` runs that end other than at a plain path end, through the graph.
 
-A swap run (real time, PD-ILOS -> DDPG part way, `at_path_end=continue`): the runner halts the
-simulator (`max_steps` set at run time, which its log says), then waits for its last state in
-the bag. A time-limited run (lockstep): the simulator halts at the limit's step itself (`max_steps` set
-at its start). Each bag must hold every state 0..steps, one per step, where the simulator's
-own count says; before, these runs were stopped with the simulator running, and a state not
-yet delivered could be lost. The swap run's record must show the swap (PD before, DDPG
+A swap run (real time, PD-ILOS -> DDPG part way): the simulator holds at the path end that
+DDPG, steering from the swap on, says (before, it sailed on until the runner halted it), and
+the runner waits for its last state in the bag. A time-limited run (lockstep): the simulator
+halts at the limit's step itself (`max_steps` set at its start). Each bag must hold every state
+0..steps, one per step, where the simulator's own count says; before, these runs were stopped
+with the simulator running, and a state not yet delivered could be lost. The swap run's record must show the swap (PD before, DDPG
 after); the time-limited run must end at its limit, not hundreds of steps past it.
 """
 from __future__ import annotations
@@ -48,7 +48,7 @@ def _step_s() -> float:
     return STEP_PERIOD_S
 
 
-def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatch):
+def test_a_swap_run_holds_at_the_path_end_and_its_bag_holds_every_state(tmp_path, monkeypatch):
     """In real time (as the demo's swap run), PD-ILOS -> DDPG at step 20 of about 55."""
     summary, run, sim_log = _run(tmp_path, monkeypatch, 'swap', SWAP_SCENARIO, mode='realtime',
                                  speed_up=SWAP_SPEED_UP, swap_at_s=20 * _step_s(),
@@ -59,7 +59,9 @@ def test_a_swap_run_is_halted_and_its_bag_holds_every_state(tmp_path, monkeypatc
     assert summary['controller'] == 'pd->ddpg' and summary['swap']['at_step'] == 20, summary
     # What was asked for stays the request (not the time the runner made it).
     assert summary['swap']['requested_at_time_s'] == 20 * _step_s(), summary
-    assert 'set at step' in sim_log, sim_log[-2000:]
+    # It ends itself at the path end DDPG says (at_path_end hold), not halted by the runner.
+    assert 'path finished at step' in sim_log and 'at_path_end=hold' in sim_log \
+        and 'set at step' not in sim_log, sim_log[-2000:]
     at = summary['swap']['at_step']
     # State k + 1 names the source of the command applied at step k (compare.controller_swaps).
     steering = [str(name) for name in run.state.controller[1:]]
@@ -96,7 +98,8 @@ class SwapAt:
 def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_path, monkeypatch):
     """Lockstep: the simulator swaps itself at the swap's step (swap_to, swap_at_step); every
     controller answered state 0 first (wait_for_sources). The bag equals, to 1e-9 L, the
-    in-process run that switches from PD-ILOS to DDPG at that step."""
+    in-process run that switches from PD-ILOS to DDPG at that step, and it ends where DDPG says
+    the path is finished."""
     import numpy as np
 
     from kcs_drl_agent.controller import DDPGController
@@ -121,6 +124,10 @@ def test_a_lockstep_swap_lands_at_its_step_and_equals_the_in_process_run(tmp_pat
         (len(ref.x_L), k_end, len(run.state))
     np.testing.assert_allclose(run.state.x_L[:k_end + 1], ref.x_L, atol=1e-9)
     np.testing.assert_allclose(run.state.y_L[:k_end + 1], ref.y_L, atol=1e-9)
+    # It held where DDPG said finished (a step more if DDPG's command came before its status;
+    # before, the lockstep ship sailed on until the runner halted it).
+    assert f'path finished at step {k_end}' in sim_log and summary['steps'] <= k_end + 1, \
+        (k_end, summary['steps'], sim_log[-2000:])
     gap = max(np.abs(run.state.x_L[:k_end + 1] - ref.x_L).max(),
               np.abs(run.state.y_L[:k_end + 1] - ref.y_L).max())
     print(f'\nlockstep swap at step {at}: DDPG finished at step {k_end}, '

@@ -1,6 +1,6 @@
 """run_scenario's own logic without a graph: scenarios a controller would refuse, a node's own
 error instead of a retry, the simulator's step count, the recording confirmed up to the
-simulator's last state (the simulator halted first where the run would sail on)."""
+simulator's last state (where the simulator halted: at the path end or its time limit)."""
 from __future__ import annotations
 
 import pytest
@@ -87,17 +87,9 @@ class FakeMonitor:
         self.last_status.header.stamp = Time(sec=status_ns // 10**9, nanosec=status_ns % 10**9)
         self.simulator = simulator
         self.asked = []       # (topic, stamp_ns) the recorder was asked to hold
-        self.halts = 0        # halt_simulator calls
-        self.halt_accepted = True
 
     def steering_at(self, step):
         return self.controller
-
-    def halt_simulator(self):
-        self.halts += 1
-        if self.halt_accepted and self.simulator is not None:
-            self.simulator = dict(self.simulator, halted=True)
-        return self.halt_accepted
 
     def wait_status(self, node, predicate, timeout_s=10.0):
         assert node == 'simulator'
@@ -136,49 +128,34 @@ def test_a_simulator_that_never_says_halted_is_reported_and_the_status_stamp_kep
                        halted=True)
     assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
     assert len(logged) == 1 and 'did not say it halted' in logged[0]
-    # A swap run (sailing on at the path end) does not ask the simulator at all.
+    # A run not halted (a stalled graph) does not ask the simulator at all.
     monitor = FakeMonitor(7_000, None)
     _confirm_recording(monitor, {'recorder': None, 'simulator': None}, logged.append,
                        halted=False)
     assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
 
 
-@pytest.mark.parametrize('reason,swap,halts', [('finished', False, 0), ('finished', True, 1),
-                                               ('time_limit', False, 0), ('time_limit', True, 0)])
-def test_a_run_that_would_sail_on_is_halted_before_its_last_state_is_confirmed(reason, swap,
-                                                                               halts):
-    """A finished swap run (at_path_end continue): the runner halts the simulator, then
-    waits for its last state in the bag, as for a finished run or one at its time limit
-    (max_steps), which halt by themselves and are not asked to."""
+@pytest.mark.parametrize('reason,asks', [('finished', True), ('time_limit', True),
+                                         ('stalled', False)])
+def test_a_halted_run_waits_for_the_simulators_last_state_and_a_stalled_one_does_not(reason,
+                                                                                   asks):
+    """A finished run or one at its time limit halts by itself (a swap run too): the runner
+    waits for the simulator's last state in the bag; a stalled graph is not asked."""
     from kcs_bringup.scenario_runner import _end_run
     from kcs_sim import messages as m
 
-    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': halts == 0})
+    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': True})
     logged = []
-    _end_run(monitor, {'recorder': None, 'simulator': None}, reason, swap, logged.append)
-    assert monitor.halts == halts and not logged
-    assert monitor.asked == [(m.TOPIC_STATE, 9_000), (m.TOPIC_GUIDANCE, 7_000)]
-
-
-def test_a_stalled_run_is_not_halted_and_a_refused_halt_is_reported():
-    from kcs_bringup.scenario_runner import _end_run
-    from kcs_sim import messages as m
-
-    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': False})
-    logged = []
-    _end_run(monitor, {'recorder': None, 'simulator': None}, 'stalled', False, logged.append)
-    assert monitor.halts == 0 and not logged
-    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
-    monitor = FakeMonitor(7_000, {'step': 9, 'stamp_ns': 9_000, 'halted': False})
-    monitor.halt_accepted = False
-    _end_run(monitor, {'recorder': None, 'simulator': None}, 'finished', True, logged.append)
-    assert monitor.halts == 1 and len(logged) == 1 and 'did not accept max_steps' in logged[0]
-    assert monitor.asked == [(m.TOPIC_STATE, 7_000), (m.TOPIC_GUIDANCE, 7_000)]
+    _end_run(monitor, {'recorder': None, 'simulator': None}, reason, logged.append)
+    assert not logged
+    assert monitor.asked == [(m.TOPIC_STATE, 9_000 if asks else 7_000),
+                             (m.TOPIC_GUIDANCE, 7_000)]
 
 
 def test_a_swap_run_has_the_simulator_swap_itself_at_the_step():
     """Both controllers run and answer state 0 first; the simulator obeys the new one from the
-    swap's step (swap_to, swap_at_step), sails on at the path end (the runner halts it)."""
+    swap's step (swap_to, swap_at_step), and holds at the path end that the controller
+    steering the step says (no finished_topic: the simulator's default, hold)."""
     from pathlib import Path
 
     from kcs_bringup.scenario_runner import first_step_at, graph_nodes
@@ -192,7 +169,8 @@ def test_a_swap_run_has_the_simulator_swap_itself_at_the_step():
     assert {'pd_controller', 'ilos', 'agent'} <= set(nodes)
     sim = nodes['simulator']
     assert (sim['swap_to'], sim['swap_at_step'], sim['controller']) == ('ddpg', at, 'pd')
-    assert sim['wait_for_sources'] == 'pd,ddpg' and sim['at_path_end'] == 'continue'
+    assert sim['wait_for_sources'] == 'pd,ddpg'
+    assert 'at_path_end' not in sim and 'finished_topic' not in sim, sim
     plain = {exe: params for _, exe, params in graph_nodes(
         load_scenario('ellipse_calm'), 'pd', Path('/tmp/x'))}
     assert 'swap_to' not in plain['simulator'] and 'agent' not in plain

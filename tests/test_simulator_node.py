@@ -15,9 +15,10 @@ class ScriptedController:
     """Answers each new ShipState with `rudder_of(step)` under one or more source names, and a
     re-offered one with the same commands again."""
 
-    def __init__(self, node, rudder_of, sources=('pd',), answer_until=10**9):
-        from kcs_interfaces.msg import RudderCommand, ShipState
-        from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE
+    def __init__(self, node, rudder_of, sources=('pd',), answer_until=10**9, finished_at=None,
+                 status_late=()):
+        from kcs_interfaces.msg import GuidanceStatus, RudderCommand, ShipState
+        from kcs_sim.messages import STATUS_TOPIC_OF, TOPIC_RUDDER, TOPIC_STATE
         from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
         self.RudderCommand = RudderCommand
@@ -29,6 +30,15 @@ class ScriptedController:
         self.received = 0          # every message, re-offers included
         self._answered = []        # the commands that answered the latest state
         self.pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_HISTORY)
+        # finished_at {source: step}: each new state gets that source's GuidanceStatus, finished
+        # from that step on (as ILOS and the agent publish theirs, before the command); for the
+        # sources in status_late, only once the next state came (a status that arrived late).
+        self.finished_at = finished_at or {}
+        self.status_late, self._late = status_late, []
+        self.GuidanceStatus = GuidanceStatus
+        self.status_pubs = {source: node.create_publisher(GuidanceStatus, STATUS_TOPIC_OF[source],
+                                                          QOS_HISTORY)
+                            for source in self.finished_at}
         node.create_subscription(ShipState, TOPIC_STATE, self._on_state, QOS_STREAM)
 
     def _on_state(self, msg):
@@ -46,6 +56,16 @@ class ScriptedController:
         self._answered = []
         if msg.step >= self.answer_until:
             return
+        for pub, status in self._late:
+            pub.publish(status)
+        self._late = []
+        for source, pub in self.status_pubs.items():
+            status = self.GuidanceStatus(header=msg.header, step=msg.step,
+                                         finished=msg.step >= self.finished_at[source])
+            if source in self.status_late:
+                self._late.append((pub, status))
+            else:
+                pub.publish(status)
         for source in self.sources:
             value = self.rudder_of(msg.step) if callable(self.rudder_of) \
                 else self.rudder_of[source](msg.step)
@@ -349,6 +369,26 @@ def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_n
     again = {st.step: (st.controller, round(st.rudder_command_rad, 6)) for st in since_reset()}
     assert [again[k] for k in range(1, 10)] == [('pd', 0.0)] * 5 + [('ddpg', 0.1)] * 4, again
     assert "reset: controller back to 'pd'" in sim.output(), sim.output()
+
+
+def test_the_path_end_is_the_steering_controllers_after_a_scheduled_swap(node_process,
+                                                                          ros_node):
+    """A swap run holds at the path end like any other (no finished_topic: the status of the
+    controller that steered the step; at_path_end hold). Swap to DDPG at step 5: PD-ILOS says
+    'finished' at step 4, but that status arrives after state 5 (the swap made): the run
+    ends there, as PD-ILOS steered step 4, and not at DDPG's 'finished' at step 8 (it did,
+    when the simulator asked who steers now)."""
+    both = ScriptedController(ros_node, {'pd': lambda k: 0.0, 'ddpg': lambda k: 0.1},
+                              sources=('pd', 'ddpg'), finished_at={'pd': 4, 'ddpg': 8},
+                              status_late=('pd',))
+    sim = node_process('kcs_sim', 'simulator', params={'swap_to': 'ddpg', 'swap_at_step': 5})
+    assert roskit.wait_until(lambda: 'path finished at step' in sim.output(), 30,
+                             executor=ros_node.executor_), both.report() + sim.output()
+    roskit.wait_until(lambda: False, 1.0, executor=ros_node.executor_)   # no step comes after
+    assert 'path finished at step 4' in sim.output() and 'at_path_end=hold' in sim.output(), \
+        sim.output()
+    # Halted where the late status found it: at step 5, or 6 if the commands came first.
+    assert max(st.step for st in both.states) in (5, 6), both.report()
 
 
 def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_node):

@@ -121,9 +121,10 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     if not swap:
         sim['finished_topic'] = namespace + STATUS_TOPICS[controller]
     else:
-        sim['at_path_end'] = 'continue'   # a swap run is ended by the runner's monitor
-        # Both controllers follow the run from state 0 (an agent that got its path late would
-        # start from a later state, and a swap to it could be refused).
+        # No finished_topic: the simulator holds at the path end that the controller steering
+        # the step says, as the monitor does (before, a swap run sailed on until the runner
+        # halted it). Both controllers follow the run from state 0 (an agent that got its path
+        # late would start from a later state, and a swap to it could be refused).
         sim['wait_for_sources'] = ','.join(CONTROLLERS)   # their command sources
         # The simulator swaps itself at the step: exact in lockstep and in real time.
         sim['swap_to'], sim['swap_at_step'] = swap[0], int(swap[1])
@@ -197,35 +198,6 @@ class Monitor:
         """Simulation time of the last status of the active controller [s]."""
         s = self.last_status
         return 0.0 if s is None else m.stamp_to_seconds(s.header.stamp)
-
-    def _set_simulator_parameter(self, name: str, value) -> Tuple[bool, str]:
-        """Set one parameter of the graph's simulator (its parameter service, as ``ros2 param
-        set`` does): (accepted within 5 s, the simulator's reason if not)."""
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
-        client = self.node.create_client(SetParameters,
-                                         self.namespace + '/simulator/set_parameters')
-        try:
-            if not client.wait_for_service(timeout_sec=5.0):
-                return False, 'no parameter service in 5 s'
-            future = client.call_async(SetParameters.Request(
-                parameters=[Parameter(name, value=value).to_parameter_msg()]))
-            end = time.monotonic() + 5.0
-            while not future.done() and time.monotonic() < end:
-                self.executor.spin_once(timeout_sec=0.02)
-            if not future.done() or future.result() is None:
-                return False, 'no answer in 5 s'
-            result = future.result().results[0]
-            return bool(result.successful), result.reason
-        finally:
-            self.node.destroy_client(client)
-
-    def halt_simulator(self) -> bool:
-        """Stop the simulator advancing now: its ``max_steps`` set to the last step seen
-        (at or below its own, so it halts before the parameter service answers)."""
-        step = self.last_status.step if self.last_status is not None else 0
-        return self._set_simulator_parameter('max_steps', max(1, int(step)))[0]
 
     def wait_status(self, node: str, predicate, timeout_s: float = 10.0) -> Optional[dict]:
         """Ask the graph's ``node`` for its ``~/status`` (std_srvs/Trigger, JSON) until
@@ -368,8 +340,8 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
     """One attempt of :func:`run_scenario` (no retry); the caller writes ``run.yaml``.
 
     Steps: check the scenario against the controllers, start the graph, watch it until the
-    path is finished, the time limit, or a stall, halt the simulator and have the recording
-    confirmed up to its last state (:func:`_end_run`), stop the nodes
+    path is finished, the time limit, or a stall, have the recording confirmed up to its
+    last state (:func:`_end_run`), stop the nodes
     (the simulator first, the recorder last), and summarise (``steps``: the simulator's).
     ``namespace`` ('/ship1', '' for the root): the graph's, see :func:`namespace_of`.
     """
@@ -408,7 +380,7 @@ def run_once(scenario_name: str, controller: str, out: Path, *, mode: str = 'loc
                                      ros_args=namespace_ros_args(namespace))
         reason = _watch(monitor, procs, limit_steps, stall_timeout_s, log)
         wall = time.monotonic() - wall0
-        _end_run(monitor, procs, reason, swap, log)
+        _end_run(monitor, procs, reason, log)
     finally:
         _stop_graph(procs)
         monitor.close()
@@ -500,24 +472,15 @@ def _watch(monitor: Monitor, procs: Dict[str, NodeProcess], limit_steps: int,
 HALT_TIMEOUT_S = 30.0
 
 
-def _end_run(monitor: Monitor, procs: Dict[str, NodeProcess], reason: str, swap: bool,
-             log) -> None:
-    """Bring the run to a halt and have its recording confirmed, before anything stops.
+def _end_run(monitor: Monitor, procs: Dict[str, NodeProcess], reason: str, log) -> None:
+    """Have the recording confirmed up to the run's last state, before anything stops.
 
-    A finished run halts by itself (``at_path_end`` hold), and so does one at its time limit
-    (``max_steps``, :func:`graph_nodes`). A swap run sails on past the path end: the runner
-    halts its simulator (``max_steps`` set at run time), so that it too has a last state the
-    recorder must hold (stopping a running simulator could lose its last state before it
-    reached the recorder). A stalled graph is not asked: its recording is confirmed up to the
-    last status.
+    A finished run halts by itself (``at_path_end`` hold, at the path end that the controller
+    steering the step says: in a swap run too), and so does one at its time limit
+    (``max_steps``, :func:`graph_nodes`); the runner then waits for the simulator's last state
+    in the bag. A stalled graph is not asked: its recording is confirmed up to the last status.
     """
-    halted = reason in ('finished', 'time_limit')
-    if swap and reason == 'finished' and 'simulator' in procs:
-        if not monitor.halt_simulator():
-            log('  warning: the simulator did not accept max_steps (halt); the recording is '
-                'confirmed up to the last status only')
-            halted = False
-    _confirm_recording(monitor, procs, log, halted=halted)
+    _confirm_recording(monitor, procs, log, halted=reason in ('finished', 'time_limit'))
 
 
 def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
@@ -525,7 +488,7 @@ def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
     """Before anything stops: the recording must hold the run up to its last state.
 
     The last status is the controller's (finished, unless the run ended otherwise). With
-    ``halted`` (the simulator stopped advancing, at the path end or by :func:`_end_run`) the
+    ``halted`` (the simulator stopped advancing, at the path end or at its time limit) the
     last state is the simulator's own (``~/status``): it may have taken more steps before it
     halted, and stopping it before that state reached the recorder lost it (CI: a bag one
     state short, three runs at once).

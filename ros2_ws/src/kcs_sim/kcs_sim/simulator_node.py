@@ -19,9 +19,9 @@ Modes:
 `stamp_ns`), whether the node has stopped advancing (`halted`: the path end under `hold` or
 `stop`, `max_steps`, the model domain left) and the active controller, so that a scenario
 runner can wait until the recorder holds the last state before it stops anything. Setting
-`max_steps` at run time to the current step or below halts the node at once (the runner ends
-a swap run, which sails on past the path end, that way; its time limit is `max_steps` from
-the start); raising it after such a halt lets the node run on. `swap_to` and `swap_at_step`
+`max_steps` at run time to the current step or below halts the node at once (a pause at a
+step; run_scenario's time limit is `max_steps` from the start); raising it after such a halt
+lets the node run on. `swap_to` and `swap_at_step`
 schedule a swap: from that step on the node obeys `swap_to` (it sets its own `controller`),
 exactly at that step in both modes; a ~/reset undoes it, and it comes again at its step.
 `wait_for_sources` holds step 0 until each named command source answered it, so that every
@@ -149,8 +149,8 @@ PARAMS = [
     ParamSpec('fault_freeze_at_step', -1, 'Fault injection: from this step on no command '
               'arrives, a frozen controller (-1 = never)', -1, 10**9, read_only=True),
     ParamSpec('max_steps', 0, 'Stop advancing after this many steps (0 = no limit; set at '
-              'run time at or below the current step: halt now, as run_scenario ends a swap '
-              'run; raised above it, or 0, after such a halt: run again)', 0, 10**9),
+              'run time at or below the current step: halt now; raised above it, or 0, after '
+              'such a halt: run again)', 0, 10**9),
     ParamSpec('publish_odom', True, 'Also publish nav_msgs/Odometry (ENU) on /kcs/odom '
               '(`param set` false: stops from the next step; true: resumes)'),
 ]
@@ -450,8 +450,11 @@ class SimulatorNode(Node):
     def _on_status(self, msg: GuidanceStatus, topic: str) -> None:
         # A run ends where its controller says the path is finished; stopping here, not in a
         # slower observer, keeps the run free of extra steps.
-        if not self._p['finished_topic'] and topic != m.STATUS_TOPIC_OF.get(self.core.controller):
-            return   # the status of a controller that is not steering
+        if not self._p['finished_topic'] \
+                and topic != m.STATUS_TOPIC_OF.get(self.core.controller_at(msg.step)):
+            # Not the status of the controller that steered that step (at a swap, the old
+            # one's status of the step before may come after it).
+            return
         if not msg.finished or self._path_end_logged or msg.step > self.core.step_index:
             return
         self._path_end_logged = True
