@@ -21,9 +21,11 @@ Modes:
 runner can wait until the recorder holds the last state before it stops anything. Setting
 `max_steps` at run time to the current step or below halts the node at once (a pause at a
 step; run_scenario's time limit is `max_steps` from the start); raising it after such a halt
-lets the node run on. `swap_to` and `swap_at_step`
-schedule a swap: from that step on the node obeys `swap_to` (it sets its own `controller`),
-exactly at that step in both modes; a ~/reset undoes it, and it comes again at its step.
+lets the node run on. `swap_to` and `swap_at_step` schedule a swap: from that step on the node
+obeys `swap_to` (it sets its own `controller`), exactly at that step in both modes; a ~/reset
+undoes it, and it comes again at its step. At the path end the node follows the status of the
+controller that steered that step (`SimulatorCore.controller_at`), unless `finished_topic`
+names one.
 `wait_for_sources` holds step 0 until each named command source answered it, so that every
 controller of a swap run follows it from its first state.
 
