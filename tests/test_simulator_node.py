@@ -185,6 +185,13 @@ def test_reset_service_restarts_the_run(node_process, ros_node):
     assert roskit.wait_until(
         lambda: any(s.step == 0 and s.x_north_m == pytest.approx(1000.0)
                     for s in ctrl.states[6:]), 10, executor=ros_node.executor_)
+    # Ctrl-C: exit 0, the last line (the step count run_scenario reads), and no rcl error
+    # after it (its /rosout publisher was dead: the signal had shut the context down) nor a
+    # traceback (rclpy's take of a message, interrupted by that shutdown).
+    assert sim.stop() == 0, sim.output()
+    assert 'simulator stopped at step' in sim.output(), sim.output()
+    assert 'Failed to publish' not in sim.output() and 'Traceback' not in sim.output(), \
+        sim.output()
 
 
 def test_odometry_is_enu(node_process, ros_node):

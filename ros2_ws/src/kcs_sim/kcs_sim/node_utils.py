@@ -7,12 +7,16 @@
   parameter.
 - `run_node(factory)`: the Jazzy node main: `rclpy.init()`, spin in try, catch
   KeyboardInterrupt / ExternalShutdownException, destroy the node, `rclpy.try_shutdown()`; a
-  `StartupError` ends the process with its message and exit code 2.
+  `StartupError` ends the process with its message and exit code 2. Ctrl-C ends a node as
+  SIGTERM does (rclpy shuts the context down; no KeyboardInterrupt in the middle of rclpy), and
+  an rclpy error raised by that shutdown is not a failure: exit 0, no traceback.
 """
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Iterable, Optional, Sequence
@@ -284,6 +288,25 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
     executor)``: instead of spinning, run the node's own loop with an executor it may
     ``spin_once`` (the replay node's playback); the node ends when it returns.
     """
+    # Ctrl-C ends a node as SIGTERM does: rclpy's handler (installed by init, over this one)
+    # shuts the context down and the spin returns. Python's own KeyboardInterrupt, raised at
+    # whatever line the main thread was on, could land inside rclpy (a Task half made, an
+    # 'Exception ignored in Task.__del__' at exit, once in 40 Ctrl-Cs of a busy simulator).
+    previous_sigint = None
+    if threading.current_thread() is threading.main_thread():
+        previous_sigint = signal.signal(signal.SIGINT, _sigint_left_to_rclpy)
+    try:
+        return _run_node(factory, args, executor_factory, main_loop)
+    finally:
+        if previous_sigint is not None:
+            signal.signal(signal.SIGINT, previous_sigint)
+
+
+def _sigint_left_to_rclpy(signum, frame) -> None:
+    """Python's part of a SIGINT: nothing (rclpy's handler shuts the context down)."""
+
+
+def _run_node(factory, args, executor_factory, main_loop) -> int:
     try:
         rclpy.init(args=args)
     except RCLError as exc:
@@ -310,9 +333,11 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
-        # A SIGTERM can shut the context down while the executor builds its wait set: that is
-        # a shutdown too, not a failure.
+    except RuntimeError:
+        # A SIGINT or SIGTERM can shut the context down while the executor builds its wait set
+        # (RCLError) or takes a message (a RuntimeError of pybind11, 'Unable to convert call
+        # argument', seen once in 4 Ctrl-Cs of a lockstep simulator): that is a shutdown too,
+        # not a failure (it was a traceback and exit 1).
         if rclpy.ok():
             raise
     finally:

@@ -40,6 +40,7 @@ import time
 from kcs_interfaces.msg import GuidanceStatus, RudderCommand, SeaState, ShipState, Wind
 from kcs_interfaces.srv import Reset
 from nav_msgs.msg import Odometry
+import rclpy.logging
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -128,8 +129,8 @@ PARAMS = [
               'state, a first answer, with the publishers matched), then as often again',
               0.1, 3600.0),
     ParamSpec('finished_topic', '', 'The GuidanceStatus topic that says when the path is '
-              "finished; empty = the active controller's (pd: /kcs/guidance, ddpg: "
-              '/kcs/agent/status)', read_only=True,
+              "finished; empty = that of the controller that steered the step (pd: "
+              '/kcs/guidance, ddpg: /kcs/agent/status)', read_only=True,
               check=lambda v: topic_name_problem(v) if v else None),
     ParamSpec('publish_clock', True, 'Publish /clock (global, outside any namespace): with '
               'several namespaced ships in one graph only one simulator should (the ships step '
@@ -219,7 +220,8 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"simulator up: mode={p['mode']}, step {p['step_period_s']:.3f} s "
             f"({substeps} RK4 sub-steps), controller '{p['controller']}', at the path end: "
-            f"{p['at_path_end']} (status from {p['finished_topic'] or 'the active controller'})")
+            f"{p['at_path_end']} (status from "
+            f"{p['finished_topic'] or 'the controller that steered the step'})")
 
     # --- helpers ------------------------------------------------------------------------
     def _create_topics(self, p: dict) -> None:
@@ -541,7 +543,12 @@ class SimulatorNode(Node):
     def close(self) -> None:
         """At shutdown (run_node): one line with the step count, which run_scenario reads."""
         step = self._published[0] if self._published is not None else 0
-        self.get_logger().info(f'{STEPS_LINE} {step} (states 0..{step} published)')
+        # Not the node's own logger: after a SIGINT or SIGTERM, whose handler shuts the context
+        # down (racing this call), it would also send the line to /rosout through a dead
+        # publisher, and rcl printed an error after every Ctrl-C. A logger of another name
+        # has no /rosout: the console and the log file only.
+        rclpy.logging.get_logger(f'{self.get_logger().name}.shutdown').info(
+            f'{STEPS_LINE} {step} (states 0..{step} published)')
 
     def _max_steps_changed(self, max_steps: int) -> None:
         """A new ``max_steps`` at run time: at or below the current step, halt now (before the
