@@ -391,11 +391,14 @@ def test_the_path_end_is_the_steering_controllers_after_a_scheduled_swap(node_pr
     sim = node_process('kcs_sim', 'simulator', params={'swap_to': 'ddpg', 'swap_at_step': 5})
     assert roskit.wait_until(lambda: 'path finished at step' in sim.output(), 30,
                              executor=ros_node.executor_), both.report() + sim.output()
-    roskit.wait_until(lambda: False, 1.0, executor=ros_node.executor_)   # no step comes after
     assert 'path finished at step 4' in sim.output() and 'at_path_end=hold' in sim.output(), \
         sim.output()
-    # Halted where the late status found it: at step 5, or 6 if the commands came first.
-    assert max(st.step for st in both.states) in (5, 6), both.report()
+    # Held where the late status found it (step 5, or later if commands came first): no state
+    # comes after the last one seen once the log said so.
+    roskit.wait_until(lambda: False, 0.5, executor=ros_node.executor_)
+    last = max(st.step for st in both.states)
+    roskit.wait_until(lambda: False, 1.0, executor=ros_node.executor_)
+    assert max(st.step for st in both.states) == last, both.report()
 
 
 def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_node):
