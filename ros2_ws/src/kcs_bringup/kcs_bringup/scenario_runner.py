@@ -41,6 +41,7 @@ from kcs_sim.config_io import quote
 from kcs_sim.simulator_node import STEP_PERIOD_S, STEPS_LINE
 from kcs_sim.messages import STATUS_TOPIC_OF as STATUS_TOPICS
 from kcs_sim.sea import parameters_of
+from kcs_sim.simulator_core import Steering
 from kcs_bringup.processes import NodeProcess, dds_environment
 
 CONTROLLERS = ('pd', 'ddpg')
@@ -160,7 +161,10 @@ class Monitor:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.controller = controller
-        self.swap = swap   # (controller, step): the simulator obeys it from that step on
+        # The controller of each step: a swap (controller, step) is obeyed from that step on.
+        self.steering = Steering(controller)
+        if swap is not None:
+            self.steering.set(swap[1], swap[0])
         self.last_status = None
         self.count = 0
         self.finished = False
@@ -177,9 +181,7 @@ class Monitor:
 
     def steering_at(self, step: int) -> str:
         """The controller whose commands the simulator applies at ``step``."""
-        if self.swap is not None and step >= self.swap[1]:
-            return self.swap[0]
-        return self.controller
+        return self.steering.at(step)
 
     def _on_status(self, name: str, msg) -> None:
         if name != self.steering_at(msg.step):

@@ -336,8 +336,8 @@ def _run_node(factory, args, executor_factory, main_loop) -> int:
     except RuntimeError:
         # A SIGINT or SIGTERM can shut the context down while the executor builds its wait set
         # (RCLError) or takes a message (a RuntimeError of pybind11, 'Unable to convert call
-        # argument', seen once in 4 Ctrl-Cs of a lockstep simulator): that is a shutdown too,
-        # not a failure (it was a traceback and exit 1).
+        # argument': 5 of 40 Ctrl-Cs of `tools/ctrl_c_soak.py`): that is a shutdown too, not a
+        # failure (it was a traceback and exit 1).
         if rclpy.ok():
             raise
     finally:

@@ -53,6 +53,27 @@ class StepRecord:
     timed_out: bool
 
 
+class Steering:
+    """Which controller steers each step of a run (its answer to state k is applied at step
+    k): the last one set at or before that step. The simulator keeps one of its run's swaps;
+    run_scenario's monitor one of the swap it planned."""
+
+    def __init__(self, controller: str) -> None:
+        self._changes = [(0, controller)]   # (first step, controller), in order of change
+
+    def set(self, step: int, controller: str) -> None:
+        """``controller`` steers from ``step`` on (set twice at one step: the last counts)."""
+        self._changes.append((int(step), controller))
+
+    def at(self, step: int) -> str:
+        """The controller that steers ``step``."""
+        steering = self._changes[0][1]
+        for first_step, name in self._changes:
+            if first_step <= step:
+                steering = name
+        return steering
+
+
 @dataclass
 class SimulatorCore:
     """One ship, its clock and its command bookkeeping.
@@ -87,8 +108,7 @@ class SimulatorCore:
     sources_seen: set = field(default_factory=set)   # every command source since start
     _answered: Optional[float] = None                          # active answer to step_index
     _ever_answered: bool = False
-    #: (first step, controller) of each controller of this run, in order of change
-    _steering: list = field(default_factory=list)
+    _steering: Optional[Steering] = None   # the controller of each step of this run
 
     def __post_init__(self) -> None:
         if self.on_timeout not in TIMEOUT_POLICIES:
@@ -98,7 +118,7 @@ class SimulatorCore:
             raise ValueError(f'dt_nd must be a positive finite number, got {self.dt_nd!r}')
         if int(self.substeps) < 1:
             raise ValueError(f'substeps must be >= 1, got {self.substeps!r}')
-        self._steering = [(0, self.controller)]
+        self._steering = Steering(self.controller)
 
     # --- run control --------------------------------------------------------------------
     def reset(self, state_nd: np.ndarray) -> None:
@@ -116,7 +136,7 @@ class SimulatorCore:
         self._ever_answered = False
         self.last_applied = StepRecord(0.0, 'none', False)
         self._misses_in_row = 0
-        self._steering = [(0, self.controller)]
+        self._steering = Steering(self.controller)
         if self.sea is not None:
             self.sea.reset()
         if self.faults is not None:
@@ -130,16 +150,12 @@ class SimulatorCore:
         latest = self._latest.get(name)
         self._answered = latest[0] if latest is not None and latest[1] == self.step_index \
             else None
-        self._steering.append((self.step_index, name))
+        self._steering.set(self.step_index, name)
 
     def controller_at(self, step: int) -> str:
         """The controller that steers ``step`` of this run (whose answer to state ``step`` is
         applied there): the last one set at or before it."""
-        steering = self._steering[0][1]
-        for first_step, name in self._steering:
-            if first_step <= step:
-                steering = name
-        return steering
+        return self._steering.at(step)
 
     def controller_problem(self, name: str) -> Optional[str]:
         """Why swapping to ``name`` at run time would leave the ship without commands, or None.
