@@ -343,9 +343,15 @@ def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_n
     """swap_to ddpg, swap_at_step 5: the commands of steps 0..4 are PD's, from step 5 on
     DDPG's (state k + 1 names the source applied at step k), the log says so, and the
     `controller` parameter then says 'ddpg' (the swap goes through it); a ~/reset sets it back
-    to 'pd', and the swap comes again at step 5."""
-    both = ScriptedController(ros_node, {'pd': lambda k: 0.0, 'ddpg': lambda k: 0.1},
-                              sources=('pd', 'ddpg'))
+    to 'pd', and the swap comes again at step 5. A controller set by hand after the swap
+    survives a reset: the run starts again under it, and the swap comes again at step 5."""
+    from kcs_interfaces.srv import Reset
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    both = ScriptedController(ros_node, {'pd': lambda k: 0.0, 'ddpg': lambda k: 0.1,
+                                         'manual': lambda k: -0.1},
+                              sources=('pd', 'ddpg', 'manual'))
     sim = node_process('kcs_sim', 'simulator', params={'swap_to': 'ddpg', 'swap_at_step': 5})
     assert both.wait_steps(ros_node.executor_, 9), both.report() + sim.output()
     applied = {s.step: (s.controller, round(s.rudder_command_rad, 6)) for s in both.states}
@@ -356,26 +362,43 @@ def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_n
     res = subprocess.run([roskit.ros2_command(), 'param', 'get', '/simulator', 'controller'],
                          capture_output=True, text=True, timeout=60)
     assert 'ddpg' in res.stdout, (res.stdout, res.stderr)
+    reset = ros_node.create_client(Reset, '/simulator/reset')
+    assert reset.wait_for_service(timeout_sec=30.0)
+
+    def call(client, request):
+        future = client.call_async(request)
+        assert roskit.wait_until(future.done, 30, executor=ros_node.executor_), client.srv_name
+        return future.result()
+
+    def steps_1_to_9_after_a_reset():
+        """~/reset, then (controller, rudder) applied at steps 1..9 of the run it starts."""
+        n = len(both.states)
+        result = call(reset, Reset.Request(x_north_m=0.0, y_east_m=0.0, heading_rad=0.0,
+                                           surge_mps=0.0))
+        assert result.success, result.message
+
+        def since_reset():   # the states from the reset's step 0 on (a step or two before it)
+            zero = next((i for i in range(n, len(both.states)) if both.states[i].step == 0),
+                        None)
+            return [] if zero is None else both.states[zero:]
+
+        assert roskit.wait_until(lambda: any(st.step >= 9 for st in since_reset()), 30,
+                                 executor=ros_node.executor_), both.report() + sim.output()
+        again = {st.step: (st.controller, round(st.rudder_command_rad, 6))
+                 for st in since_reset()}
+        return [again[k] for k in range(1, 10)]
+
     # ~/reset starts the run again as it started: PD steers, and the swap comes again at 5.
-    from kcs_interfaces.srv import Reset
-
-    client = ros_node.create_client(Reset, '/simulator/reset')
-    assert client.wait_for_service(timeout_sec=30.0)
-    n = len(both.states)
-    future = client.call_async(Reset.Request(x_north_m=0.0, y_east_m=0.0, heading_rad=0.0,
-                                             surge_mps=0.0))
-    assert roskit.wait_until(future.done, 30, executor=ros_node.executor_)
-    assert future.result().success, future.result().message
-
-    def since_reset():   # the states from the reset's step 0 on (a step or two may be before)
-        zero = next((i for i in range(n, len(both.states)) if both.states[i].step == 0), None)
-        return [] if zero is None else both.states[zero:]
-
-    assert roskit.wait_until(lambda: any(st.step >= 9 for st in since_reset()), 30,
-                             executor=ros_node.executor_), both.report() + sim.output()
-    again = {st.step: (st.controller, round(st.rudder_command_rad, 6)) for st in since_reset()}
-    assert [again[k] for k in range(1, 10)] == [('pd', 0.0)] * 5 + [('ddpg', 0.1)] * 4, again
+    assert steps_1_to_9_after_a_reset() == [('pd', 0.0)] * 5 + [('ddpg', 0.1)] * 4
     assert "reset: controller back to 'pd'" in sim.output(), sim.output()
+    # Set by hand after that swap, 'manual' is what the next run starts under.
+    set_params = ros_node.create_client(SetParameters, '/simulator/set_parameters')
+    assert set_params.wait_for_service(timeout_sec=30.0)
+    hand = call(set_params, SetParameters.Request(
+        parameters=[Parameter('controller', value='manual').to_parameter_msg()])).results[0]
+    assert hand.successful, hand.reason
+    assert steps_1_to_9_after_a_reset() == [('manual', -0.1)] * 5 + [('ddpg', 0.1)] * 4
+    assert sim.output().count('reset: controller back to') == 1, sim.output()
 
 
 def test_the_path_end_is_the_steering_controllers_after_a_scheduled_swap(node_process,

@@ -8,12 +8,22 @@ traceback nor an rcl error in its output.
 
     source tools/project_env.sh && python3 tools/ctrl_c_soak.py --runs 40 [--domain 78]
 
+``--at-start``: instead, each simulator gets its SIGINT at a random moment of its first
+``--window`` seconds (importing, loading the compiled model, starting rclpy), with no
+controller; a clean end is one within 2 s of the signal, by any exit code (a KeyboardInterrupt
+during an import ends Python with its traceback and -2, as any Python program): an unclean one
+is a Ctrl-C the node did not obey, so that only the SIGTERM 10 s later ended it.
+
+    source tools/project_env.sh && python3 tools/ctrl_c_soak.py --at-start --runs 60
+
 Prints one line per unclean end and a summary; exit 0 when every end was clean.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import random
+import signal
 import sys
 import tempfile
 import time
@@ -25,9 +35,23 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--runs', type=int, default=40)
     parser.add_argument('--domain', type=int, default=78, help='ROS_DOMAIN_ID of its own')
+    parser.add_argument('--at-start', action='store_true',
+                        help='SIGINT at a random moment of the start, no controller')
+    parser.add_argument('--window', type=float, default=1.5,
+                        help='--at-start: the signal comes within this many seconds [s]')
+    parser.add_argument('--seed', type=int, default=0, help='--at-start: of the moments')
     args = parser.parse_args(argv)
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    with tempfile.TemporaryDirectory() as logs:
+        unclean = (_soak_start(args, logs) if args.at_start else _soak_running(args, logs))
+    what = 'Ctrl-Cs during the start' if args.at_start else 'Ctrl-Cs'
+    print(f'{args.runs} {what}: {unclean} unclean ends', flush=True)
+    return 0 if unclean == 0 else 1
+
+
+def _soak_running(args, logs: str) -> int:
+    """A simulator driven at full speed, SIGINT after 200 steps; the number of unclean ends."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -50,25 +74,46 @@ def main(argv=None) -> int:
 
     node.create_subscription(ShipState, TOPIC_STATE, answer, QOS_STREAM)
     unclean = 0
-    with tempfile.TemporaryDirectory() as logs:
-        for i in range(args.runs):
-            seen[0] = 0
-            sim = NodeProcess('kcs_sim', 'simulator', log_dir=logs, name=f'simulator_{i}')
-            deadline = time.monotonic() + 60.0
-            while seen[0] < 200 and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.05)
-            t0 = time.monotonic()
-            code = sim.stop()
-            out = sim.output()
-            marks = [mark for mark in BAD_MARKS if mark in out]
-            if code != 0 or marks or 'simulator stopped at step' not in out:
-                unclean += 1
-                print(f'run {i}: exit {code} in {time.monotonic() - t0:.2f} s, {marks}, after '
-                      f'{seen[0]} states\n{out[-1500:]}', flush=True)
+    for i in range(args.runs):
+        seen[0] = 0
+        sim = NodeProcess('kcs_sim', 'simulator', log_dir=logs, name=f'simulator_{i}')
+        deadline = time.monotonic() + 60.0
+        while seen[0] < 200 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        t0 = time.monotonic()
+        code = sim.stop()
+        out = sim.output()
+        marks = [mark for mark in BAD_MARKS if mark in out]
+        if code != 0 or marks or 'simulator stopped at step' not in out:
+            unclean += 1
+            print(f'run {i}: exit {code} in {time.monotonic() - t0:.2f} s, {marks}, after '
+                  f'{seen[0]} states\n{out[-1500:]}', flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
-    print(f'{args.runs} Ctrl-Cs: {unclean} unclean ends', flush=True)
-    return 0 if unclean == 0 else 1
+    return unclean
+
+
+def _soak_start(args, logs: str) -> int:
+    """SIGINT at a random moment of each start; the number not ended within 2 s of it."""
+    from kcs_bringup.processes import NodeProcess
+
+    moments = random.Random(args.seed)
+    unclean = 0
+    for i in range(args.runs):
+        delay_s = moments.uniform(0.0, args.window)
+        sim = NodeProcess('kcs_sim', 'simulator', log_dir=logs, name=f'simulator_{i}')
+        time.sleep(delay_s)
+        t0 = time.monotonic()
+        os.killpg(sim.pid, signal.SIGINT)
+        code = sim.wait_exit(2.0)
+        if code is None:
+            unclean += 1
+            code = sim.stop()
+            print(f'run {i}: SIGINT {delay_s:.2f} s after the start not obeyed; exit {code} '
+                  f'{time.monotonic() - t0:.1f} s later\n{sim.output()[-1500:]}', flush=True)
+        else:
+            sim.stop()
+    return unclean
 
 
 if __name__ == '__main__':

@@ -419,9 +419,9 @@ class _RecorderExecutor(SingleThreadedExecutor):
     may do that while a wait set is being built, which raises RCLError instead of
     ExternalShutdownException)."""
 
-    def spin(self) -> None:
+    def spin_once(self, timeout_sec=None) -> None:
         try:
-            super().spin()
+            super().spin_once(timeout_sec)
         except Exception:
             if self.context.ok():
                 raise

@@ -32,6 +32,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.validate_topic_name import validate_topic_name
 
+from kcs_sim import interrupt
 from kcs_sim.config_io import quote
 
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -284,9 +285,10 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
              main_loop: Optional[Callable[[Node, Any], None]] = None) -> int:
     """The node main of the project (Jazzy form); returns the process exit code.
 
-    ``executor_factory``: the executor to spin (default ``rclpy.spin``). ``main_loop(node,
-    executor)``: instead of spinning, run the node's own loop with an executor it may
-    ``spin_once`` (the replay node's playback); the node ends when it returns.
+    ``executor_factory``: the executor to spin (default a SingleThreadedExecutor), in waits of
+    at most SPIN_WAKE_S (:func:`_spin`). ``main_loop(node, executor)``: instead of spinning,
+    run the node's own loop with an executor it may ``spin_once`` (the replay node's
+    playback); the node ends when it returns.
     """
     # Ctrl-C ends a node as SIGTERM does: rclpy's handler (installed by init, over this one)
     # shuts the context down and the spin returns. Python's own KeyboardInterrupt, raised at
@@ -303,7 +305,23 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
 
 
 def _sigint_left_to_rclpy(signum, frame) -> None:
-    """Python's part of a SIGINT: nothing (rclpy's handler shuts the context down)."""
+    """Python's part of a SIGINT: remember it (one that comes before rclpy.init has installed
+    its own handler is checked for after it); rclpy's handler shuts the context down."""
+    interrupt.note_sigint()
+
+
+#: the longest an idle node waits before it looks whether the context was shut down [s]
+SPIN_WAKE_S = 0.25
+
+
+def _spin(executor) -> None:
+    """``executor.spin()``, in waits of at most SPIN_WAKE_S. A signal shuts the context down
+    and triggers a guard condition that should wake the wait, but that wake-up is sometimes
+    lost: 2 of about 40 runs of tests/test_foundation.py (2026-12-18) had an idle wind node
+    sit in rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut
+    down (rclpy.ok() False 0.5 s after the signal)."""
+    while executor.context.ok() and not interrupt.sigint_seen():
+        executor.spin_once(timeout_sec=SPIN_WAKE_S)
 
 
 def _run_node(factory, args, executor_factory, main_loop) -> int:
@@ -314,20 +332,23 @@ def _run_node(factory, args, executor_factory, main_loop) -> int:
         # without a traceback, and exit as for an invalid parameter.
         print(f'[ERROR] invalid command-line arguments: {exc}', file=sys.stderr)
         return 2
+    if interrupt.sigint_seen():
+        # A Ctrl-C during the start (while the modules loaded, or before rclpy's handler was
+        # in place) that Python dropped: end now, as a Ctrl-C does later.
+        print('[INFO] interrupted (SIGINT) while starting: not started', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 0
     node = None
     code = 0
     try:
         node = factory()
-        if executor_factory is None and main_loop is None:
-            rclpy.spin(node)
+        executor = executor_factory() if executor_factory is not None \
+            else SingleThreadedExecutor()
+        executor.add_node(node)
+        if main_loop is not None:
+            main_loop(node, executor)
         else:
-            executor = executor_factory() if executor_factory is not None \
-                else SingleThreadedExecutor()
-            executor.add_node(node)
-            if main_loop is not None:
-                main_loop(node, executor)
-            else:
-                executor.spin()
+            _spin(executor)
     except StartupError as exc:
         print(f'[ERROR] {exc}', file=sys.stderr)
         code = 2

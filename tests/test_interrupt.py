@@ -1,0 +1,97 @@
+"""Ctrl-C ends a node: also one that Python swallowed during its start (kcs_sim.interrupt),
+and one whose wake-up of an idle spin was lost (kcs_sim.node_utils._spin).
+
+Python drops a KeyboardInterrupt raised inside a ctypes callback ("Exception ignored ...");
+numba's compiler calls back through ctypes while the model loads, so a Ctrl-C in the first
+half second of `ros2 run kcs_sim simulator` could be lost and the node ran on. The first test
+swallows one the same way, deterministically, in a process of its own.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+SWALLOW = textwrap.dedent('''
+    import ctypes, os, signal, sys
+    import kcs_sim                               # installs kcs_sim.interrupt.record_sigint
+    from kcs_sim.node_utils import run_node
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(100000):                  # KeyboardInterrupt raised here is dropped
+            pass
+
+    callback()
+    print('went on after the Ctrl-C', flush=True)
+
+    def factory():
+        print('factory called', flush=True)
+        raise SystemExit(3)
+
+    sys.exit(run_node(factory))
+''')
+
+
+def _python(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+
+
+def test_a_swallowed_ctrl_c_ends_the_node_before_it_starts():
+    res = _python(SWALLOW)
+    out = res.stdout + res.stderr
+    assert 'went on after the Ctrl-C' in res.stdout and 'Exception ignored' in res.stderr, out
+    assert 'interrupted (SIGINT) while starting: not started' in res.stderr, out
+    assert 'factory called' not in out, out
+    assert res.returncode == 0, out
+
+
+def test_importing_kcs_sim_keeps_pythons_ctrl_c():
+    """The handler kcs_sim installs raises KeyboardInterrupt, as Python's own does."""
+    res = _python(textwrap.dedent('''
+        import os, signal, time
+        import kcs_sim
+        assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            print('KeyboardInterrupt')
+    '''))
+    assert res.stdout.strip() == 'KeyboardInterrupt' and res.returncode == 0, \
+        res.stdout + res.stderr
+
+
+def test_an_idle_node_looks_at_its_context_at_least_four_times_a_second():
+    """run_node's spin never waits without a bound: a signal shuts the context down and should
+    wake the wait, but that wake-up was lost in 2 of about 40 runs of test_foundation.py (an
+    idle wind node sat in rcl_wait until the SIGTERM 10 s later, its context already down)."""
+    from kcs_sim import node_utils
+
+    class Context:
+        def __init__(self):
+            self.waits = 0
+
+        def ok(self):
+            return self.waits < 3          # shut down during the third wait
+
+    class Executor:
+        def __init__(self):
+            self.context = Context()
+            self.timeouts_s = []
+
+        def spin_once(self, timeout_sec=None):
+            self.timeouts_s.append(timeout_sec)
+            self.context.waits += 1
+
+    executor = Executor()
+    node_utils._spin(executor)
+    assert executor.timeouts_s == [node_utils.SPIN_WAKE_S] * 3, executor.timeouts_s
+    assert 0 < node_utils.SPIN_WAKE_S <= 0.25
