@@ -17,7 +17,12 @@ import pytest
 
 pytestmark = pytest.mark.ros
 
-SWALLOW = textwrap.dedent('''
+# Each script starts as a program started from a terminal: Python's own SIGINT handler. A
+# background job of a script (`cmd &`, no job control) inherits SIGINT ignored, and so does
+# everything it starts: this suite, run that way, would hand that on to these processes.
+TERMINAL = 'import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n'
+
+SWALLOW = TERMINAL + textwrap.dedent('''
     import ctypes, os, signal, sys
     import kcs_sim                               # installs kcs_sim.interrupt.record_sigint
     from kcs_sim.node_utils import run_node
@@ -55,7 +60,7 @@ def test_a_swallowed_ctrl_c_ends_the_node_before_it_starts():
 
 def test_importing_kcs_sim_keeps_pythons_ctrl_c():
     """The handler kcs_sim installs raises KeyboardInterrupt, as Python's own does."""
-    res = _python(textwrap.dedent('''
+    res = _python(TERMINAL + textwrap.dedent('''
         import os, signal, time
         import kcs_sim
         assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
@@ -70,9 +75,9 @@ def test_importing_kcs_sim_keeps_pythons_ctrl_c():
 
 
 def test_an_idle_node_looks_at_its_context_at_least_four_times_a_second():
-    """run_node's spin never waits without a bound: a signal shuts the context down and should
-    wake the wait, but that wake-up was lost in 2 of about 40 runs of test_foundation.py (an
-    idle wind node sat in rcl_wait until the SIGTERM 10 s later, its context already down)."""
+    """run_node's spin never waits without a bound: a signal is seen by its handler only
+    between two waits, and a context shut down under a wait (by rclpy's signal handlers)
+    once left an idle wind node in rcl_wait until the SIGTERM 10 s later."""
     from kcs_sim import node_utils
 
     class Context:
