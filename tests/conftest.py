@@ -2,10 +2,20 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from pathlib import Path
 
 import pytest
+
+# Python's own Ctrl-C, also when this session was started as a background job of a script
+# (`make test &`, no job control: bash starts it with SIGINT ignored). An ignored SIGINT is
+# inherited by every node process the tests start, which then ignores NodeProcess.stop's
+# SIGINT until its main has a handler in place: a node stopped in its first second waited 10 s
+# for the SIGTERM (2 such stops in one suite run started that way, 2026-12-18). A handler of
+# Python's is reset to the default by exec, so the nodes start with a SIGINT that works.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))

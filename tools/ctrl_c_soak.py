@@ -16,6 +16,14 @@ is a Ctrl-C the node did not obey, so that only the SIGTERM 10 s later ended it.
 
     source tools/project_env.sh && python3 tools/ctrl_c_soak.py --at-start --runs 60
 
+``--with-recorder``: a recorder records each run (the run starts once the recorder's ``~/status``
+shows the simulator's publisher matched, as run_scenario waits), and gets its own SIGINT after
+the simulator ended (as the README's interactive run stops its nodes, the recorder last); a clean
+end also needs the bag's last /kcs/state to be the simulator's last (the step of its last
+line): no state it published is lost.
+
+    source tools/project_env.sh && python3 tools/ctrl_c_soak.py --with-recorder --runs 30
+
 Prints one line per unclean end and a summary; exit 0 when every end was clean.
 """
 from __future__ import annotations
@@ -40,7 +48,13 @@ def main(argv=None) -> int:
     parser.add_argument('--window', type=float, default=1.5,
                         help='--at-start: the signal comes within this many seconds [s]')
     parser.add_argument('--seed', type=int, default=0, help='--at-start: of the moments')
+    parser.add_argument('--with-recorder', action='store_true',
+                        help='record each run; its bag must hold the last state published')
     args = parser.parse_args(argv)
+    # Started as a background job of a script, this process and every node it starts would
+    # ignore SIGINT until a handler is in place; a handler of Python's is reset by exec, so
+    # the nodes start as from a terminal.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     with tempfile.TemporaryDirectory() as logs:
@@ -65,9 +79,11 @@ def _soak_running(args, logs: str) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     pub = node.create_publisher(RudderCommand, TOPIC_RUDDER, QOS_HISTORY)
-    seen = [0]
+    seen, hold = [0], [False]
 
     def answer(msg: ShipState) -> None:
+        if hold[0]:
+            return          # step 0 is re-offered until answered
         seen[0] += 1
         pub.publish(RudderCommand(header=msg.header, rudder_angle_rad=0.0, source='pd',
                                   step=msg.step))
@@ -76,7 +92,13 @@ def _soak_running(args, logs: str) -> int:
     unclean = 0
     for i in range(args.runs):
         seen[0] = 0
+        recorder = _start_recorder(f'{logs}/bag_{i}', logs, i) if args.with_recorder else None
         sim = NodeProcess('kcs_sim', 'simulator', log_dir=logs, name=f'simulator_{i}')
+        if recorder:
+            # As run_scenario does: no step until the recorder's side of the match is up.
+            hold[0] = True
+            _wait_recorder_matched(node, executor)
+            hold[0] = False
         deadline = time.monotonic() + 60.0
         while seen[0] < 200 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -84,13 +106,66 @@ def _soak_running(args, logs: str) -> int:
         code = sim.stop()
         out = sim.output()
         marks = [mark for mark in BAD_MARKS if mark in out]
-        if code != 0 or marks or 'simulator stopped at step' not in out:
+        lost = _states_lost(recorder, f'{logs}/bag_{i}', out) if recorder else ''
+        if code != 0 or marks or 'simulator stopped at step' not in out or lost:
             unclean += 1
             print(f'run {i}: exit {code} in {time.monotonic() - t0:.2f} s, {marks}, after '
-                  f'{seen[0]} states\n{out[-1500:]}', flush=True)
+                  f'{seen[0]} states {lost}\n{out[-1500:]}', flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return unclean
+
+
+def _start_recorder(bag: str, logs: str, i: int):
+    """A recorder of /kcs/state into ``bag``, once its subscription is up (its log says so)."""
+    from kcs_bringup.processes import NodeProcess
+
+    recorder = NodeProcess('kcs_recording', 'recorder', params={'output': bag}, log_dir=logs,
+                           name=f'recorder_{i}')
+    deadline = time.monotonic() + 60.0
+    while 'recording' not in recorder.output() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return recorder
+
+
+def _wait_recorder_matched(node, executor, timeout_s: float = 60.0) -> None:
+    """Until the recorder's ~/status has a publisher matched on /kcs/state."""
+    import json
+
+    from std_srvs.srv import Trigger
+
+    client = node.create_client(Trigger, '/recorder/status')
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if client.service_is_ready():
+            future = client.call_async(Trigger.Request())
+            while not future.done() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            topics = json.loads(future.result().message)['topics'] if future.done() else {}
+            if topics.get('/kcs/state', {}).get('publishers', 0) > 0:
+                break
+        executor.spin_once(timeout_sec=0.1)
+    node.destroy_client(client)
+
+
+def _states_lost(recorder, bag: str, sim_output: str) -> str:
+    """Stop the recorder; '' when its bag's last state is the simulator's last, else why."""
+    from kcs_recording.bag_io import BagError, read_run
+
+    code = recorder.stop()
+    if code != 0:
+        return f'recorder exit {code}: {recorder.output()[-500:]}'
+    line = [ln for ln in sim_output.splitlines() if 'simulator stopped at step' in ln]
+    if not line:
+        return 'no last line of the simulator'
+    last = int(line[-1].split('simulator stopped at step')[1].split()[0])
+    try:
+        steps = read_run(bag).state.step
+    except BagError as exc:
+        return f'{exc}\n{recorder.output()[-800:]}'
+    if len(steps) == 0 or int(steps[-1]) != last:
+        return f'bag ends at step {int(steps[-1]) if len(steps) else None}, published {last}'
+    return ''
 
 
 def _soak_start(args, logs: str) -> int:
