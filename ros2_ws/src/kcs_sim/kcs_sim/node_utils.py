@@ -317,9 +317,9 @@ SPIN_WAKE_S = 0.25
 def _spin(executor) -> None:
     """``executor.spin()``, in waits of at most SPIN_WAKE_S. A signal shuts the context down
     and triggers a guard condition that should wake the wait, but that wake-up is sometimes
-    lost: 2 of about 40 runs of tests/test_foundation.py (2026-12-18) had an idle wind node
-    sit in rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut
-    down (rclpy.ok() False 0.5 s after the signal)."""
+    lost: in 3 of 38 runs of tests/test_foundation.py (2026-12-18) an idle wind node sat in
+    rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut down
+    (rclpy.ok() False 0.5 s after the signal); 0 of 30 runs with these bounded waits."""
     while executor.context.ok() and not interrupt.sigint_seen():
         executor.spin_once(timeout_sec=SPIN_WAKE_S)
 
