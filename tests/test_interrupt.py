@@ -100,3 +100,53 @@ def test_an_idle_node_looks_at_its_context_at_least_four_times_a_second():
     node_utils._spin(executor)
     assert executor.timeouts_s == [node_utils.SPIN_WAKE_S] * 3, executor.timeouts_s
     assert 0 < node_utils.SPIN_WAKE_S <= 0.25
+
+
+SIGNAL_IN_A_CALLBACK = TERMINAL + textwrap.dedent('''
+    import os, signal, sys, time
+    from std_msgs.msg import String
+    from rclpy.node import Node
+    from kcs_sim.node_utils import run_node
+
+    SIGNUMS = [getattr(signal, name) for name in sys.argv[1:]]
+
+    class Node_(Node):
+        def __init__(self):
+            super().__init__('signal_in_a_callback')
+            self.pub = self.create_publisher(String, 'chatter', 10)
+            self.timer = self.create_timer(0.01, self.tick)
+            self.ticks = 0
+
+        def tick(self):
+            self.ticks += 1
+            if self.ticks == 1:
+                for signum in SIGNUMS:           # a terminal's Ctrl-C under launch: twice
+                    os.kill(os.getpid(), signum)
+                time.sleep(0.05)                 # rclpy's handler would have run by now
+                print(f'in the callback, context ok: {self.context.ok()}', flush=True)
+                self.get_logger().info('a log line after the signal')
+                self.pub.publish(String(data='after the signal'))
+
+        def close(self):
+            print(f'at close, context ok: {self.context.ok()}, ticks {self.ticks}', flush=True)
+
+    sys.exit(run_node(Node_))
+''')
+
+
+@pytest.mark.parametrize('signals', [('SIGINT',), ('SIGTERM',), ('SIGINT', 'SIGINT')])
+def test_a_signal_ends_the_spin_but_leaves_the_context_up_until_the_node_closed(signals):
+    """A SIGINT or SIGTERM only asks the node to stop: the callback it lands in runs to its
+    end with its context up (it may log and publish), the spin ends, and the node's close()
+    still has its context (the simulator waits there for its last states to be acknowledged).
+    rclpy's own handlers shut the context down at once, under the callback: a state in flight
+    was lost, and a log line failed ('Failed to publish log message to rosout')."""
+    res = subprocess.run([sys.executable, '-c', SIGNAL_IN_A_CALLBACK, *signals],
+                         capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    out = res.stdout + res.stderr
+    assert 'in the callback, context ok: True' in res.stdout, out
+    assert 'at close, context ok: True, ticks 1' in res.stdout, out   # no tick after the stop
+    assert 'a log line after the signal' in res.stderr, out
+    assert 'Failed to publish' not in out and 'Traceback' not in out, out
+    assert res.returncode == 0, out

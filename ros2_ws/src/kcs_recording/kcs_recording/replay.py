@@ -31,7 +31,8 @@ from kcs_recording import bag_io
 from kcs_sim import messages as m
 from kcs_recording.playback import PlaybackClock
 from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
-                                declare_parameters, enable_runtime_changes, qos_like, run_node)
+                                declare_parameters, enable_runtime_changes, node_running, qos_like,
+                                run_node)
 from kcs_recording.recorder import HISTORY_TOPICS, LATCHED_DEPTH, LATCHED_TOPICS, msg_class
 
 PARAMS = [
@@ -125,8 +126,9 @@ class ReplayNode(Node):
     # --- playback ------------------------------------------------------------------------
     def _wait_until(self, executor, due) -> bool:
         """Serve callbacks until the monotonic time ``due`` (a number, or a callable read
-        again after each callback: a rate change moves it); False once the context is down."""
-        while self.context.ok():
+        again after each callback: a rate change moves it); False once the node is to stop
+        (a SIGINT or SIGTERM) or its context is down."""
+        while node_running(self.context):
             left = (due() if callable(due) else due) - time.monotonic()
             if left <= 0.0:
                 return True
@@ -138,7 +140,7 @@ class ReplayNode(Node):
         need = self._p['wait_for_subscribers']
         if need > 0:
             pubs = list(self._pubs.values())
-            while time.monotonic() < deadline and self.context.ok():
+            while time.monotonic() < deadline and node_running(self.context):
                 if all(p.get_subscription_count() >= need for p in pubs):
                     deadline = min(deadline, time.monotonic() + _SETTLE_S)
                     break

@@ -1,4 +1,4 @@
-"""Remembers a Ctrl-C (SIGINT) that Python may have swallowed (no ROS here).
+"""Remembers a Ctrl-C (SIGINT) or SIGTERM that asked this process to stop (no ROS here).
 
 Python raises KeyboardInterrupt at whatever line the main thread is on when a SIGINT comes.
 Inside a ctypes callback, a ``__del__`` or a weakref callback that exception is printed
@@ -9,6 +9,11 @@ the first half second of a node's start could be lost: the node came up and ran 
 tried, 2026-12-18). :func:`record_sigint` keeps Python's behaviour (it raises
 KeyboardInterrupt) and remembers the signal, so that the node's main
 (:func:`kcs_sim.node_utils.run_node`) can end a start that was interrupted.
+
+Once the node runs, ``run_node``'s own handlers (:func:`note_stop`) only remember the signal:
+the node's spin sees it within a wait and ends, and the node finishes (its last messages
+delivered, its files closed) with its ROS context still up. rclpy's handlers, which shut the
+context down at once under whatever the node was doing, are not installed.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ import signal
 import threading
 
 _seen = False
+_stop_signum = None     # the first SIGINT or SIGTERM noted by note_stop
 
 
 def note_sigint() -> None:
@@ -27,6 +33,28 @@ def note_sigint() -> None:
 def sigint_seen() -> bool:
     """Whether a SIGINT came since this process imported kcs_sim."""
     return _seen
+
+
+def note_stop(signum: int) -> None:
+    """Remember a SIGINT or SIGTERM that asks the node to stop (a handler that does not raise);
+    the first one is kept, a repeat changes nothing (a terminal's Ctrl-C under ros2 launch
+    reaches a node twice: from the terminal and from launch)."""
+    global _stop_signum
+    if signum == signal.SIGINT:
+        note_sigint()
+    if _stop_signum is None:
+        _stop_signum = signum
+
+
+def stop_requested() -> bool:
+    """Whether this process was asked to stop: a SIGINT since kcs_sim was imported, or a
+    signal noted by :func:`note_stop`."""
+    return _seen or _stop_signum is not None
+
+
+def stop_signal_name() -> str:
+    """The name of the signal that asked to stop ('SIGINT' for one Python swallowed)."""
+    return signal.Signals(_stop_signum).name if _stop_signum is not None else 'SIGINT'
 
 
 def _raise_and_remember(signum, frame) -> None:

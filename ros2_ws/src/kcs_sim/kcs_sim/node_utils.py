@@ -6,10 +6,11 @@
   read-only) and validate the start-up values; a bad value raises `StartupError` naming the
   parameter.
 - `run_node(factory)`: the Jazzy node main: `rclpy.init()`, spin in try, catch
-  KeyboardInterrupt / ExternalShutdownException, destroy the node, `rclpy.try_shutdown()`; a
-  `StartupError` ends the process with its message and exit code 2. Ctrl-C ends a node as
-  SIGTERM does (rclpy shuts the context down; no KeyboardInterrupt in the middle of rclpy), and
-  an rclpy error raised by that shutdown is not a failure: exit 0, no traceback.
+  KeyboardInterrupt / ExternalShutdownException, close and destroy the node,
+  `rclpy.try_shutdown()`; a `StartupError` ends the process with its message and exit code 2.
+  Ctrl-C ends a node as SIGTERM does: the signal is remembered, the spin returns within 0.25 s
+  and the node closes with its context still up (no KeyboardInterrupt in the middle of rclpy,
+  no context shut down under a callback); exit 0, no traceback.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -287,55 +289,70 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
 
     ``executor_factory``: the executor to spin (default a SingleThreadedExecutor), in waits of
     at most SPIN_WAKE_S (:func:`_spin`). ``main_loop(node, executor)``: instead of spinning,
-    run the node's own loop with an executor it may ``spin_once`` (the replay node's
-    playback); the node ends when it returns.
+    run the node's own loop with an executor it may ``spin_once`` while
+    :func:`node_running` (the replay node's playback); the node ends when it returns.
     """
-    # Ctrl-C ends a node as SIGTERM does: rclpy's handler (installed by init, over this one)
-    # shuts the context down and the spin returns. Python's own KeyboardInterrupt, raised at
-    # whatever line the main thread was on, could land inside rclpy (a Task half made, an
-    # 'Exception ignored in Task.__del__' at exit, once in 40 Ctrl-Cs of a busy simulator).
-    previous_sigint = None
-    if threading.current_thread() is threading.main_thread():
-        previous_sigint = signal.signal(signal.SIGINT, _sigint_left_to_rclpy)
+    # Ctrl-C (SIGINT) and SIGTERM only ask the node to stop (kcs_sim.interrupt.note_stop):
+    # the spin sees it within SPIN_WAKE_S, returns, and the node closes (the simulator waits
+    # for its last states to be acknowledged, the recorder takes what is queued) with its
+    # context still up; then rclpy is shut down. rclpy's own handlers are not installed: they
+    # shut the context down at once under running code, and a state in flight was lost (the
+    # bag one state short, about 1 in 250 Ctrl-Cs of `tools/ctrl_c_soak.py --with-recorder`),
+    # or a callback's log line failed ('Failed to publish log message to rosout'). Python's
+    # KeyboardInterrupt is not raised either: it could land inside rclpy (a Task half made).
+    # Signal handlers can only be set in the main thread; elsewhere rclpy's are used.
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {}
+    if main_thread:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, _on_stop_signal)
     try:
-        return _run_node(factory, args, executor_factory, main_loop)
+        return _run_node(factory, args, executor_factory, main_loop, own_signals=main_thread)
     finally:
-        if previous_sigint is not None:
-            signal.signal(signal.SIGINT, previous_sigint)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
-def _sigint_left_to_rclpy(signum, frame) -> None:
-    """Python's part of a SIGINT: remember it (one that comes before rclpy.init has installed
-    its own handler is checked for after it); rclpy's handler shuts the context down."""
-    interrupt.note_sigint()
+def _on_stop_signal(signum, frame) -> None:
+    """A SIGINT or SIGTERM while the node starts or runs: remember it; the spin ends."""
+    interrupt.note_stop(signum)
 
 
-#: the longest an idle node waits before it looks whether the context was shut down [s]
+def node_running(context) -> bool:
+    """Whether a node's own loop (``run_node``'s main_loop) should go on: its context is up
+    and no SIGINT or SIGTERM asked it to stop."""
+    return context.ok() and not interrupt.stop_requested()
+
+
+#: the longest an idle node waits before it looks whether it was asked to stop [s]
 SPIN_WAKE_S = 0.25
 
 
 def _spin(executor) -> None:
-    """``executor.spin()``, in waits of at most SPIN_WAKE_S. A signal shuts the context down
-    and triggers a guard condition that should wake the wait, but that wake-up is sometimes
-    lost: in 3 of 38 runs of tests/test_foundation.py (2026-12-18) an idle wind node sat in
-    rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut down
-    (rclpy.ok() False 0.5 s after the signal); 0 of 30 runs with these bounded waits."""
-    while executor.context.ok() and not interrupt.sigint_seen():
+    """``executor.spin()``, in waits of at most SPIN_WAKE_S, until a signal asked the node to
+    stop (seen between two waits: Python runs a signal's handler only then) or its context was
+    shut down (at_path_end=stop). The bound also guards against a lost wake-up: with rclpy's
+    handlers, in 3 of 38 runs of tests/test_foundation.py (2026-12-18) an idle wind node sat in
+    rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut down."""
+    while node_running(executor.context):
         executor.spin_once(timeout_sec=SPIN_WAKE_S)
 
 
-def _run_node(factory, args, executor_factory, main_loop) -> int:
+def _run_node(factory, args, executor_factory, main_loop, own_signals: bool) -> int:
     try:
-        rclpy.init(args=args)
+        # Without rclpy's signal handlers where run_node has its own (the main thread).
+        rclpy.init(args=args, signal_handler_options=(
+            SignalHandlerOptions.NO if own_signals else None))
     except RCLError as exc:
         # rcl parses the --ros-args (a `-p name:=value` that is not YAML: ',pd'): say which,
         # without a traceback, and exit as for an invalid parameter.
         print(f'[ERROR] invalid command-line arguments: {exc}', file=sys.stderr)
         return 2
-    if interrupt.sigint_seen():
-        # A Ctrl-C during the start (while the modules loaded, or before rclpy's handler was
-        # in place) that Python dropped: end now, as a Ctrl-C does later.
-        print('[INFO] interrupted (SIGINT) while starting: not started', file=sys.stderr)
+    if interrupt.stop_requested():
+        # A Ctrl-C during the start (while the modules loaded, or before rclpy was up), that
+        # Python may have dropped, or a SIGTERM: end now, as one does later.
+        print(f'[INFO] interrupted ({interrupt.stop_signal_name()}) while starting: '
+              'not started', file=sys.stderr)
         rclpy.try_shutdown()
         return 0
     node = None
@@ -355,10 +372,11 @@ def _run_node(factory, args, executor_factory, main_loop) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        # A SIGINT or SIGTERM can shut the context down while the executor builds its wait set
-        # (RCLError) or takes a message (a RuntimeError of pybind11, 'Unable to convert call
-        # argument': 5 of 40 Ctrl-Cs of `tools/ctrl_c_soak.py`): that is a shutdown too, not a
-        # failure (it was a traceback and exit 1).
+        # A context shut down while the executor builds its wait set (RCLError) or takes a
+        # message (a RuntimeError of pybind11, 'Unable to convert call argument'), by rclpy's
+        # signal handlers (run_node off the main thread; with them in every node, 5 of 40
+        # Ctrl-Cs of `tools/ctrl_c_soak.py` did this) or by the node itself: a shutdown
+        # too, not a failure.
         if rclpy.ok():
             raise
     finally:

@@ -161,9 +161,12 @@ PARAMS = [
 
 #: Opening of the simulator's last log line: `simulator stopped at step K`.
 STEPS_LINE = 'simulator stopped at step'
-#: at_path_end=stop: how long the node waits for each publisher's subscribers to acknowledge
+#: at_path_end=stop: how long the node waits for its publishers' subscribers to acknowledge
 #: the last messages before it ends [s].
 STOP_ACK_TIMEOUT_S = 10.0
+#: the same at a Ctrl-C or SIGTERM: shorter, since NodeProcess.stop and ros2 launch escalate
+#: to SIGKILL after about 10 s, and a subscriber that has died never acknowledges [s].
+CLOSE_ACK_TIMEOUT_S = 2.0
 
 
 class SimulatorNode(Node):
@@ -477,17 +480,23 @@ class SimulatorNode(Node):
             self._stop_timer = self.create_timer(0.05, self._end_when_delivered)
 
     def _end_when_delivered(self) -> None:
-        """at_path_end=stop: end the node once every reliable subscriber (a recorder)
-        acknowledged what was published, at most STOP_ACK_TIMEOUT_S [s] a publisher: the
-        writers go with the node, and a state not yet acknowledged then would be lost."""
+        """at_path_end=stop: end the node once its last messages were delivered."""
         self._stop_timer.cancel()
+        self._deliver_published(STOP_ACK_TIMEOUT_S)
+        self.context.try_shutdown()
+
+    def _deliver_published(self, timeout_s: float) -> None:
+        """Wait until every reliable subscriber (a recorder) acknowledged what was published,
+        at most ``timeout_s`` [s] for all publishers together: the writers go with the node,
+        and a state not yet acknowledged then would be lost."""
+        deadline = time.monotonic() + timeout_s
         for pub in (self.pub_state, self.pub_clock, self.pub_odom):
-            if pub is not None and not pub.wait_for_all_acked(Duration(
-                    seconds=STOP_ACK_TIMEOUT_S)):
+            left_s = max(deadline - time.monotonic(), 0.0)
+            if pub is not None and pub.get_subscription_count() > 0 \
+                    and not pub.wait_for_all_acked(Duration(nanoseconds=int(left_s * 1e9))):
                 self.get_logger().warning(f'{pub.topic_name}: not every subscriber '
                                           f'acknowledged the last messages in '
-                                          f'{STOP_ACK_TIMEOUT_S:g} s; ending anyway')
-        self.context.try_shutdown()
+                                          f'{timeout_s:g} s; ending anyway')
 
     def _on_sea_state(self, msg: SeaState) -> None:
         try:
@@ -541,12 +550,14 @@ class SimulatorNode(Node):
         return response
 
     def close(self) -> None:
-        """At shutdown (run_node): one line with the step count, which run_scenario reads."""
+        """At shutdown (run_node): the last states delivered (after a Ctrl-C or SIGTERM the
+        context is still up), then one line with the step count, which run_scenario reads."""
+        if self.context.ok():
+            self._deliver_published(CLOSE_ACK_TIMEOUT_S)
         step = self._published[0] if self._published is not None else 0
-        # Not the node's own logger: after a SIGINT or SIGTERM, whose handler shuts the context
-        # down (racing this call), it would also send the line to /rosout through a dead
-        # publisher, and rcl printed an error after every Ctrl-C. A logger of another name
-        # has no /rosout: the console and the log file only.
+        # Not the node's own logger: after at_path_end=stop the context is already shut down,
+        # and it would also send the line to /rosout through a dead publisher (rcl printed an
+        # error). A logger of another name has no /rosout: the console and the log file only.
         rclpy.logging.get_logger(f'{self.get_logger().name}.shutdown').info(
             f'{STEPS_LINE} {step} (states 0..{step} published)')
 
