@@ -103,3 +103,46 @@ def test_recorder_and_replay_beyond_slot_31_match(node_process, ros_node, tmp_pa
     finally:
         holder.stdin.close()
         holder.wait(30)
+
+
+ACK_SUBSCRIBER = '''
+import rclpy
+from std_msgs.msg import String
+from kcs_sim.node_utils import QOS_STREAM
+rclpy.init()
+node = rclpy.create_node('ack_subscriber', start_parameter_services=False)
+node.create_subscription(String, 'ack_probe', lambda msg: None, QOS_STREAM)
+print('up', flush=True)
+rclpy.spin(node)
+'''
+
+
+def test_profile_has_the_last_messages_acknowledged_within_a_close(ros_node):
+    """A writer sends the heartbeat that its reliable readers acknowledge every 3 s by default,
+    so the last messages were acknowledged only up to 3 s after they were sent (measured: 2.7
+    to 3.0 s, another process reading): longer than the simulator's close waits at a Ctrl-C
+    (CLOSE_ACK_TIMEOUT_S, 2 s), which then gave up. The profile's default data_writer sends it
+    every 100 ms."""
+    from rclpy.duration import Duration
+    from std_msgs.msg import String
+
+    from kcs_bringup.processes import dds_environment
+    from kcs_sim.node_utils import QOS_STREAM
+    from kcs_sim.simulator_node import CLOSE_ACK_TIMEOUT_S
+
+    sub = subprocess.Popen([sys.executable, '-c', ACK_SUBSCRIBER], stdout=subprocess.PIPE,
+                           text=True, env=dds_environment(dict(os.environ)))
+    try:
+        assert sub.stdout.readline().strip() == 'up'
+        pub = ros_node.create_publisher(String, 'ack_probe', QOS_STREAM)
+        assert roskit.wait_until(lambda: pub.get_subscription_count() > 0, 30,
+                                 executor=ros_node.executor_)
+        acked = []
+        for burst in (1, 50, 1):
+            for i in range(burst):
+                pub.publish(String(data=str(i)))
+            acked.append(pub.wait_for_all_acked(Duration(seconds=CLOSE_ACK_TIMEOUT_S / 2)))
+        assert acked == [True, True, True]
+    finally:
+        sub.kill()
+        sub.wait()

@@ -36,7 +36,9 @@ import sys
 import tempfile
 import time
 
-BAD_MARKS = ('Traceback', 'Exception ignored', 'Failed to publish')
+# The last also means a state could have been lost: every subscriber of the soak is alive.
+BAD_MARKS = ('Traceback', 'Exception ignored', 'Failed to publish',
+             'not every subscriber acknowledged')
 
 
 def main(argv=None) -> int:

@@ -26,6 +26,13 @@
   endpoints up to about 2.3 s apart, so a client that had already found the service waited for
   ever (the path node's reset, the recorder's ~/status in test_recorder). The wait ends as soon
   as the reader matches; 5 s covers the slowest discovery measured here with a margin.
+  Writers: a reliable writer's readers acknowledge what they received when the writer sends a
+  heartbeat, every 3 s by default, so the last messages were acknowledged only up to 3 s after
+  they were sent (measured between two processes: 2.7 to 3.0 s). A node that ends waits for
+  those acknowledgements (the simulator at a Ctrl-C, 2 s at most; at at_path_end=stop; the
+  replay at its end), since a message not yet acknowledged when its writer goes cannot be
+  repaired. The default data_writer sends a heartbeat every 100 ms while something is not
+  acknowledged (measured: 0.10 s); nothing more is sent when all is.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -43,6 +50,14 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <data_writer profile_name="kcs_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
   <publisher profile_name="service">
     <qos>
       <reliability>
