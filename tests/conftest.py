@@ -14,6 +14,8 @@ import pytest
 # SIGINT until its main has a handler in place: a node stopped in its first second waited 10 s
 # for the SIGTERM (2 such stops in one suite run started that way, 2026-12-18). A handler of
 # Python's is reset to the default by exec, so the nodes start with a SIGINT that works.
+# (NodeProcess.stop now sends SIGTERM first to a node that inherited SIGINT ignored; this
+# keeps the tests' nodes as they are when started from a terminal.)
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 

@@ -2,8 +2,9 @@
 
 Used by the scenario runner and by the tests: `NodeProcess` starts `ros2 run PKG EXE
 --ros-args ...` in its own process group with its output in a log file, and `stop()` sends
-SIGINT, then SIGTERM, then SIGKILL to the group, so that no orphan is left behind; a registry
-(`stop_all`) ends whatever is still running. It works the same with the real ros2cli (where
+SIGINT (SIGTERM where the node inherited SIGINT ignored), then SIGTERM, then SIGKILL to the
+group, so that no orphan is left behind; a registry (`stop_all`) ends whatever is still
+running. It works the same with the real ros2cli (where
 `ros2 run` is a parent process of the node) and with tools/bin/ros2 (which execs the node).
 """
 from __future__ import annotations
@@ -12,6 +13,7 @@ import os
 import shutil
 import signal
 import subprocess
+import time
 from pathlib import Path
 from typing import Iterable, List, Optional, Sequence
 
@@ -77,6 +79,10 @@ class NodeProcess:
         full_env = dds_environment()
         full_env['PYTHONUNBUFFERED'] = '1'
         full_env.update(env or {})
+        # exec keeps an ignored signal ignored (and resets a handled one to its default).
+        self._sigint_ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        #: the signals stop() sent, in order (the first one ended a clean stop)
+        self.signals_sent: List[int] = []
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=full_env,
                                      start_new_session=True)
@@ -102,21 +108,44 @@ class NodeProcess:
             pass
 
     def stop(self, timeouts_s: Iterable[float] = (10.0, 5.0, 5.0)) -> Optional[int]:
-        """Stop with SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
-        for sig, timeout in zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL), timeouts_s):
-            if self.proc.poll() is not None:
+        """Stop with SIGINT, then SIGTERM, then SIGKILL; return the exit code.
+
+        Where this process was started with SIGINT ignored (a background job of a script,
+        `make demo &`), the node inherited that, and would not hear a SIGINT until its main
+        sets a handler, a second or two into its start: the first signal is then SIGTERM, which
+        every node of the project (kcs_sim.node_utils.run_node) obeys as it does a Ctrl-C.
+        """
+        first = signal.SIGTERM if self._sigint_ignored else signal.SIGINT
+        ladder = list(dict.fromkeys((first, signal.SIGTERM, signal.SIGKILL)))
+        for sig, timeout in zip(ladder, timeouts_s):
+            if self.proc.poll() is not None and not process_group_alive(self.proc.pid):
                 break
+            self.signals_sent.append(sig)
             self._signal_group(sig)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                continue
+            if self._wait_group(timeout):
+                break
         # Children of a `ros2 run` wrapper share the group: make sure none outlives it.
         self._signal_group(signal.SIGKILL)
         self._log.close()
         if self in _RUNNING:
             _RUNNING.remove(self)
         return self.proc.returncode
+
+    def _wait_group(self, timeout_s: float) -> bool:
+        """Wait until the process and every other one of its group ended; False at the
+        timeout [s]. The real ros2cli's `ros2 run` is a parent that a SIGTERM ends at once,
+        while its node still closes (a recorder finishing its bag): the SIGKILL that clears
+        the group must wait for the node, not only for its parent."""
+        deadline = time.monotonic() + timeout_s
+        try:
+            self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return False
+        while process_group_alive(self.proc.pid):
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.02)
+        return True
 
     def wait_exit(self, timeout_s: float) -> Optional[int]:
         """Wait for the process to end by itself; None if it is still running."""
