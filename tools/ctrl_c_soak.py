@@ -57,18 +57,32 @@ def main(argv=None) -> int:
     # ignore SIGINT until a handler is in place; a handler of Python's is reset by exec, so
     # the nodes start as from a terminal.
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    # A SIGTERM (a `timeout` around the soak) ends it as a Ctrl-C does: the nodes it started
+    # are stopped, not left running, and no rclpy handler shuts its context down under it.
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    with tempfile.TemporaryDirectory() as logs:
-        unclean = (_soak_start(args, logs) if args.at_start else _soak_running(args, logs))
+    from kcs_bringup.processes import stop_all
+
+    try:
+        with tempfile.TemporaryDirectory() as logs:
+            unclean = (_soak_start(args, logs) if args.at_start else _soak_running(args, logs))
+    except KeyboardInterrupt:
+        print(f'interrupted; stopped {stop_all() or "no node"}', flush=True)
+        return 130
     what = 'Ctrl-Cs during the start' if args.at_start else 'Ctrl-Cs'
     print(f'{args.runs} {what}: {unclean} unclean ends', flush=True)
     return 0 if unclean == 0 else 1
 
 
+def _raise_keyboard_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def _soak_running(args, logs: str) -> int:
     """A simulator driven at full speed, SIGINT after 200 steps; the number of unclean ends."""
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.executors import SingleThreadedExecutor
 
     from kcs_bringup.processes import NodeProcess
@@ -76,7 +90,7 @@ def _soak_running(args, logs: str) -> int:
     from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE
     from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
 
-    rclpy.init()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('ctrl_c_soak')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
