@@ -366,8 +366,7 @@ def test_a_scheduled_swap_obeys_the_new_source_from_its_step(node_process, ros_n
         applied
     assert roskit.wait_until(lambda: "now obeying controller 'ddpg' (from step 5)"
                              in sim.output(), 30, executor=ros_node.executor_), sim.output()
-    res = subprocess.run([roskit.ros2_command(), 'param', 'get', '/simulator', 'controller'],
-                         capture_output=True, text=True, timeout=60)
+    res = roskit.ros2('param', 'get', '/simulator', 'controller')
     assert 'ddpg' in res.stdout, (res.stdout, res.stderr)
     reset = ros_node.create_client(Reset, '/simulator/reset')
     assert reset.wait_for_service(timeout_sec=30.0)
@@ -440,8 +439,9 @@ def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_n
     assert roskit.wait_until(lambda: 'max_steps=3 reached' in sim.output(), 30,
                              executor=ros_node.executor_), sim.output()
     assert max(st.step for st in ctrl.states) == 3
-    res = subprocess.run([roskit.ros2_command(), 'param', 'set', '/simulator', 'max_steps',
-                          '6'], capture_output=True, text=True, timeout=60)
+    # roskit.ros2 asks again on 'Node not found': a fresh CLI process that had not yet
+    # discovered the simulator on a loaded machine failed this test once (2026-12-18).
+    res = roskit.ros2('param', 'set', '/simulator', 'max_steps', '6')
     assert res.returncode == 0, (res.stdout, res.stderr)
     assert ctrl.wait_steps(ros_node.executor_, 6), ctrl.report() + sim.output()
     assert roskit.wait_until(lambda: 'max_steps=6 reached' in sim.output(), 30,
