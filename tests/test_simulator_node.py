@@ -185,16 +185,15 @@ def test_reset_service_restarts_the_run(node_process, ros_node):
     assert roskit.wait_until(
         lambda: any(s.step == 0 and s.x_north_m == pytest.approx(1000.0)
                     for s in ctrl.states[6:]), 10, executor=ros_node.executor_)
-    # A step or two on, so that the Ctrl-C does not land on the log line of step 0 -> 1: a log
-    # call of a callback that races rclpy's signal handler shutting the context down prints
-    # 'Failed to publish log message to rosout' (once, in a suite run of 2026-12-18; a known
-    # race of rclpy's handlers, see the closing note), which is not what this test is about.
+    # A step or two on: the reset run goes on (with rclpy's signal handlers, a Ctrl-C on the
+    # log line of step 0 -> 1 once printed 'Failed to publish log message to rosout'; run_node
+    # no longer installs them, tests/test_interrupt.py checks that race itself).
     zero = next(i for i in range(6, len(ctrl.states)) if ctrl.states[i].step == 0)
     assert roskit.wait_until(lambda: any(s.step >= 2 for s in ctrl.states[zero:]), 10,
                              executor=ros_node.executor_), ctrl.report() + sim.output()
     # Ctrl-C: exit 0, the last line (the step count run_scenario reads), and no rcl error
-    # after it (its /rosout publisher was dead: the signal had shut the context down) nor a
-    # traceback (rclpy's take of a message, interrupted by that shutdown).
+    # after it (a /rosout publisher whose context a signal had shut down) nor a traceback
+    # (rclpy's take of a message, interrupted by such a shutdown).
     assert sim.stop() == 0, sim.output()
     assert 'simulator stopped at step' in sim.output(), sim.output()
     assert 'Failed to publish' not in sim.output() and 'Traceback' not in sim.output(), \

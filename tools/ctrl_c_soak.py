@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     # A SIGTERM (a `timeout` around the soak) ends it as a Ctrl-C does: the nodes it started
     # are stopped, not left running, and no rclpy handler shuts its context down under it.
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     from kcs_bringup.processes import stop_all
@@ -73,10 +73,6 @@ def main(argv=None) -> int:
     what = 'Ctrl-Cs during the start' if args.at_start else 'Ctrl-Cs'
     print(f'{args.runs} {what}: {unclean} unclean ends', flush=True)
     return 0 if unclean == 0 else 1
-
-
-def _raise_keyboard_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
 
 
 def _soak_running(args, logs: str) -> int:

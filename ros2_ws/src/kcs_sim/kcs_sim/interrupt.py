@@ -20,45 +20,30 @@ from __future__ import annotations
 import signal
 import threading
 
-_seen = False
-_stop_signum = None     # the first SIGINT or SIGTERM noted by note_stop
-
-
-def note_sigint() -> None:
-    """Remember that a SIGINT came (for a handler that does not raise)."""
-    global _seen
-    _seen = True
-
-
-def sigint_seen() -> bool:
-    """Whether a SIGINT came since this process imported kcs_sim."""
-    return _seen
+_stop_signum = None     # the first SIGINT or SIGTERM that came (None: none yet)
 
 
 def note_stop(signum: int) -> None:
-    """Remember a SIGINT or SIGTERM that asks the node to stop (a handler that does not raise);
-    the first one is kept, a repeat changes nothing (a terminal's Ctrl-C under ros2 launch
-    reaches a node twice: from the terminal and from launch)."""
+    """Remember a SIGINT or SIGTERM that asks the process to stop; the first one is kept, a
+    repeat changes nothing (a terminal's Ctrl-C under ros2 launch reaches a node twice: from
+    the terminal and from launch)."""
     global _stop_signum
-    if signum == signal.SIGINT:
-        note_sigint()
     if _stop_signum is None:
         _stop_signum = signum
 
 
 def stop_requested() -> bool:
-    """Whether this process was asked to stop: a SIGINT since kcs_sim was imported, or a
-    signal noted by :func:`note_stop`."""
-    return _seen or _stop_signum is not None
+    """Whether a SIGINT or SIGTERM asked this process to stop since kcs_sim was imported."""
+    return _stop_signum is not None
 
 
 def stop_signal_name() -> str:
-    """The name of the signal that asked to stop ('SIGINT' for one Python swallowed)."""
-    return signal.Signals(_stop_signum).name if _stop_signum is not None else 'SIGINT'
+    """The name of the signal that asked to stop ('' when none did)."""
+    return signal.Signals(_stop_signum).name if _stop_signum is not None else ''
 
 
 def _raise_and_remember(signum, frame) -> None:
-    note_sigint()
+    note_stop(signum)
     raise KeyboardInterrupt
 
 
