@@ -59,12 +59,16 @@ def test_recorder_sigkilled_in_a_realtime_graph_keeps_all_but_the_last_second(
     from kcs_recording.bag_io import BagError, open_bag, read_run
     from kcs_recording.recover import main as recover_main
     from kcs_sim import messages as m
-    from kcs_sim.node_utils import QOS_STREAM
+    from kcs_sim.node_utils import QOS_HISTORY
 
-    received = []      # (monotonic receipt time, step)
+    # (monotonic receipt time, step). With the state's history (transient local), as the
+    # recorder subscribes: a subscriber whose side of the DDS match completed after step 0 was
+    # sent still gets it. A volatile one missed state 0 once under load (2 test processes and a
+    # busy core, 2026-12-21), and the bag's state 0 then looked like one never published.
+    received = []
     ros_node.create_subscription(ShipState, m.TOPIC_STATE,
                                  lambda s: received.append((time.monotonic(), s.step)),
-                                 QOS_STREAM)
+                                 QOS_HISTORY)
     bag = tmp_path / 'killed'
     rec, others = _start_graph(node_process, bag)
     ex = ros_node.executor_
