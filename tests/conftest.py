@@ -93,12 +93,18 @@ def _free_domain_id() -> int:
 
 
 # This session's own domain, inherited by every node process it starts, so that parallel runs
-# (another test session, a demo) do not hear each other. KCS_TEST_DOMAIN_ID forces one.
-os.environ['ROS_DOMAIN_ID'] = os.environ.get('KCS_TEST_DOMAIN_ID') or str(_free_domain_id())
+# (another test session or test process, a demo) do not hear each other. KCS_TEST_DOMAIN_ID
+# forces one.
+os.environ['ROS_DOMAIN_ID'] = roskit.forced_domain_id() or str(_free_domain_id())
 
 
 def pytest_report_header(config):
-    return (f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} "
+    # Under pytest-xdist this is the controller, which runs no test: each worker has a domain of
+    # its own (a free one, or KCS_TEST_DOMAIN_ID + its number).
+    workers = getattr(config.option, 'numprocesses', None)
+    domain = (f"ROS_DOMAIN_ID one per test process ({workers} workers)" if workers else
+              f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}")
+    return (f"{domain} "
             f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
             f"FASTRTPS_DEFAULT_PROFILES_FILE={os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')}")
 
@@ -117,12 +123,20 @@ def _stop_ros2_daemon() -> None:
         subprocess.run(['ros2', 'daemon', 'stop'], capture_output=True, timeout=60)
 
 
-def pytest_sessionfinish(session, exitstatus):
-    _stop_ros2_daemon()
+@pytest.fixture(scope='session', autouse=True)
+def _no_node_left_running():
+    """After the last test of this test process: every node process it started has stopped.
+    A failure here is an error of that test's teardown, so it fails the run under pytest-xdist
+    too (a worker's exit status of its own is not the run's)."""
+    yield
     left = roskit.stop_all()
     if left:
-        print(f'\nconftest: node processes left running after the suite (now killed): {left}')
-        session.exitstatus = 1
+        pytest.fail(f'node processes left running after the suite (now killed): {left}')
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _stop_ros2_daemon()
+    roskit.stop_all()      # after an interrupted run too, where the fixture above never ended
 
 
 def pytest_unconfigure(config):

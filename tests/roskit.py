@@ -11,12 +11,14 @@ Used by every node and graph test of the project:
 - `ros2(*args)`: the `ros2` command, asked again while it answers 'Node not found'.
 - `graph_view(node, topics)`: what the test's own node sees of the graph, for a failure's
   message (which nodes, how many publishers and subscribers on each topic).
+- `forced_domain_id()`: the test process's domain when KCS_TEST_DOMAIN_ID forces one.
 - `trigger_json(node, service)`: a std_srvs/Trigger ``~/status`` service's JSON answer (the
   recorder's, the simulator's); None when it does not answer in time.
 """
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -26,6 +28,17 @@ from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_comman
                                stop_all)
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def forced_domain_id() -> str:
+    """KCS_TEST_DOMAIN_ID, plus the worker's number under pytest-xdist (gw0 +0, gw1 +1, ...),
+    so that each test process has a domain of its own; '' when none is forced (conftest then
+    picks a free one)."""
+    forced = os.environ.get('KCS_TEST_DOMAIN_ID', '')
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    if forced and worker.startswith('gw'):
+        return str(int(forced) + int(worker[2:]))
+    return forced
 
 
 def ros2(*args: str, timeout_s: float = 60.0, tries: int = 5) -> subprocess.CompletedProcess:

@@ -8,7 +8,17 @@ source "$(dirname "${BASH_SOURCE[0]}")/project_env.sh" || exit 1
 # so that parallel runs on one machine do not hear each other.
 unset ROS_DOMAIN_ID
 export QT_QPA_PLATFORM=offscreen MPLBACKEND=Agg
-python -m pytest -p no:cacheprovider "$@"
+# Test processes side by side (pytest-xdist), one per core up to 4 (KCS_TEST_WORKERS sets the
+# number, 1 for one process); each has a ROS domain of its own, and takes whole test files, so
+# a file's module fixtures (its recorded runs) are made once. An `-n` among the arguments wins.
+workers="${KCS_TEST_WORKERS:-$(python -c 'import os; print(min(4, len(os.sched_getaffinity(0))))')}"
+case "$workers" in
+  ''|*[!0-9]*|0) echo "run_tests: KCS_TEST_WORKERS must be a whole number >= 1, not '$workers'" >&2
+                 exit 2 ;;
+esac
+parallel=()
+[ "$workers" -gt 1 ] && parallel=(-n "$workers" --dist loadfile)
+python -m pytest -p no:cacheprovider "${parallel[@]}" "$@"
 rc=$?
 # pytest exits 5 when it collected no test: that is a failure here, not a pass.
 [ $rc -eq 5 ] && echo "run_tests: pytest collected no tests" >&2
