@@ -41,3 +41,20 @@ def test_run_tests_refuses_a_bad_worker_count_before_pytest_starts(workers):
     assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert f"KCS_TEST_WORKERS must be a whole number >= 1, not '{workers}'" in proc.stderr
     assert 'collected' not in proc.stdout
+
+
+@pytest.mark.parametrize('extra, parallel', [
+    ([], True),
+    (['-s'], False),             # a test's own output: xdist's workers would keep it
+    (['-vs'], False),
+    (['--pdb'], False),          # the debugger needs the terminal
+])
+def test_run_tests_goes_to_one_process_for_output_and_the_debugger(extra, parallel):
+    # The five quick tests above, run (xdist leaves a --collect-only to one process anyway).
+    proc = subprocess.run(['bash', str(ROOT / 'tools' / 'run_tests.sh'), *extra,
+                           str(Path(__file__).resolve()), '-k', 'forced'],
+                          env={**os.environ, 'KCS_TEST_WORKERS': '2'},
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert '5 passed' in proc.stdout, proc.stdout[-2000:]
+    assert ('created: 2/2 workers' in proc.stdout) == parallel, proc.stdout[-2000:]

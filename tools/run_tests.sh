@@ -16,6 +16,13 @@ case "$workers" in
   ''|*[!0-9]*|0) echo "run_tests: KCS_TEST_WORKERS must be a whole number >= 1, not '$workers'" >&2
                  exit 2 ;;
 esac
+# A test's own output (-s, --capture=no) and the debugger (--pdb, --trace) need one process:
+# xdist's workers keep their output to themselves and have no terminal.
+for arg in "$@"; do
+  case "$arg" in
+    -s*|-[!-]*s*|--capture=no|--pdb|--trace) workers=1 ;;   # -s, -qs, -sv, ...
+  esac
+done
 parallel=()
 [ "$workers" -gt 1 ] && parallel=(-n "$workers" --dist loadfile)
 python -m pytest -p no:cacheprovider "${parallel[@]}" "$@"
