@@ -35,8 +35,7 @@ from kcs_bringup.processes import dds_environment  # noqa: E402
 # The project's Fast DDS profile (every discovery slot reachable), for this process too.
 os.environ.update(dds_environment())
 
-#: Lock files that reserve a ROS domain for one test session on this machine (held open).
-DOMAIN_LOCK_DIR = Path(os.environ.get('KCS_DOMAIN_LOCK_DIR', '/tmp/kcs_ros_domains'))
+DOMAIN_LOCK_DIR = roskit.DOMAIN_LOCK_DIR
 _domain_lock = None
 
 

@@ -28,6 +28,9 @@ from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_comman
                                stop_all)
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Lock files that reserve a ROS domain for one test process on this machine (held open by
+#: tests/conftest.py while the process runs).
+DOMAIN_LOCK_DIR = Path(os.environ.get('KCS_DOMAIN_LOCK_DIR', '/tmp/kcs_ros_domains'))
 
 
 def forced_domain_id() -> str:

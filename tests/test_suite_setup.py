@@ -27,10 +27,18 @@ def test_a_forced_domain_is_one_per_test_process(monkeypatch, forced, worker, ex
 
 
 def test_this_test_process_runs_in_a_domain_of_its_own():
-    # The number conftest chose (or was given) is the one every node process inherits.
+    # The domain every node process inherits is one this test process holds the machine-wide
+    # lock of: another test process (xdist's other worker, another run) cannot take it.
+    import fcntl
+
     domain = int(os.environ['ROS_DOMAIN_ID'])
     assert 0 <= domain <= 101
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    if roskit.forced_domain_id():
+        pytest.skip('KCS_TEST_DOMAIN_ID forces the domain: no lock is taken')
+    with open(roskit.DOMAIN_LOCK_DIR / f'{domain}.lock', 'w') as other:
+        with pytest.raises(OSError):
+            fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 @pytest.mark.parametrize('workers', ['two', '0', '-1', '1.5'])

@@ -11,10 +11,11 @@ export QT_QPA_PLATFORM=offscreen MPLBACKEND=Agg
 # Test processes side by side (pytest-xdist), one per core up to 4 (KCS_TEST_WORKERS sets the
 # number, 1 for one process); each has a ROS domain of its own, and takes whole test files, so
 # a file's module fixtures (its recorded runs) are made once. An `-n` among the arguments wins.
-workers="${KCS_TEST_WORKERS:-$(python -c 'import os; print(min(4, len(os.sched_getaffinity(0))))')}"
+cores="$(nproc)"   # the cores this process may use
+workers="${KCS_TEST_WORKERS:-$(( cores < 4 ? cores : 4 ))}"
 case "$workers" in
-  ''|*[!0-9]*|0) echo "run_tests: KCS_TEST_WORKERS must be a whole number >= 1, not '$workers'" >&2
-                 exit 2 ;;
+  *[!0-9]*|0) echo "run_tests: KCS_TEST_WORKERS must be a whole number >= 1, not '$workers'" >&2
+              exit 2 ;;
 esac
 # A test's own output (-s, --capture=no) and the debugger (--pdb, --trace) need one process:
 # xdist's workers keep their output to themselves and have no terminal.
