@@ -36,6 +36,9 @@ machine), the same median ratio for each phase (``collect_ratio``, ``learn_ratio
 the two the ensemble is bound by), ``load_average`` (``os.getloadavg()`` before and after
 the section) and ``pairs``: each pair's two throughputs and ratio, in time order, with the
 seconds from the section's start to the pair's end (``end_s``).
+``numerics``: torch's version, its CPU capability and the tanh kernel our trainer ran
+(``--tanh-kernel``, default the config's ``ddpg.tanh_kernel``, 'auto': the sigmoid form where
+torch runs AVX2 kernels, torch's tanh elsewhere; training/stacked.py).
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -62,6 +65,7 @@ import torch
 
 from training.config import ConfigError, TrainConfig, load_config
 from training.env import ShipWaypointEnv
+from training.stacked import TANH_KERNELS, numerics
 from training.train import REPO_ROOT, Trainer
 
 
@@ -194,12 +198,15 @@ def bench_sb3(cfg, steps: int, train_freq: int, gradient_steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/ddpg_paper.yaml"))
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--tanh-kernel", choices=TANH_KERNELS, default=None,
+                    help="our trainer's tanh kernel (default: the config's, 'auto': by "
+                         "processor; training/stacked.py); printed under 'numerics'")
     ap.add_argument("--ensemble-k", type=int, default=8,
                     help="seeds of the ensemble timing (0: skip it)")
     ap.add_argument("--ensemble-repeats", type=int, default=5,
@@ -207,7 +214,11 @@ def main(argv: Optional[list[str]] = None) -> int:
                          "reported")
     ap.add_argument("--sb3-stock", action="store_true",
                     help="also time SB3 with train_freq=1, gradient_steps=1")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    args = _parse_args(argv)
     if args.steps < 1 or args.ensemble_k < 0 or args.ensemble_repeats < 1:
         print("bench_train: need --steps >= 1, --ensemble-k >= 0 and --ensemble-repeats >= 1",
               file=sys.stderr)
@@ -225,8 +236,14 @@ def main(argv: Optional[list[str]] = None) -> int:
         print("stable-baselines3 is not installed: pip install stable-baselines3==2.9.2 "
               "(requirements/bench.lock)", file=sys.stderr)
         return 1
+    def ours_cfg() -> TrainConfig:
+        c = load_config(args.config)
+        if args.tanh_kernel is not None:
+            c.ddpg.tanh_kernel = args.tanh_kernel
+        return c
+
     load_start = _load()
-    timing = bench_ours(load_config(args.config), args.steps)
+    timing = bench_ours(ours_cfg(), args.steps)
     ours, ours_cpu = timing.steps_per_s, timing.steps_per_cpu_s
     d = cfg.ddpg
     sb3 = bench_sb3(cfg, args.steps, d.train_every_transitions, d.gradient_steps)
@@ -236,10 +253,11 @@ def main(argv: Optional[list[str]] = None) -> int:
            "phases": phases(timing, full, cfg.num_envs),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
-           "config": str(args.config), "load_average_start": load_start}
+           "config": str(args.config), "numerics": numerics(ours_cfg().ddpg.tanh_kernel),
+           "load_average_start": load_start}
     if args.ensemble_k > 0:
-        out["ensemble"] = bench_ensemble(lambda: load_config(args.config), args.steps,
-                                         args.ensemble_k, args.ensemble_repeats)
+        out["ensemble"] = bench_ensemble(ours_cfg, args.steps, args.ensemble_k,
+                                         args.ensemble_repeats)
     if args.sb3_stock:
         stock = bench_sb3(cfg, args.steps, 1, 1)
         out["sb3_stock_steps_per_s"] = round(stock, 1)

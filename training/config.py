@@ -23,6 +23,7 @@ from kcs_sim.config_io import ConfigError, read_yaml_file, validate
 
 from training.algorithms import SACConfig, TD3Config
 from training.ddpg import DDPGConfig
+from training.stacked import resolve_tanh_kernel
 from training.env import EnvConfig
 
 
@@ -97,6 +98,16 @@ class TrainConfig:
         if self.algorithm not in ("ddpg", "td3", "sac"):
             raise ValueError(f"algorithm: unknown algorithm {self.algorithm!r} "
                              "(one of ddpg, td3, sac)")
+
+    def on_this_machine(self) -> "TrainConfig":
+        """This config with ``ddpg.tanh_kernel: auto`` resolved to the kernel this processor
+        runs ('torch' or 'sigmoid', :func:`training.stacked.resolve_tanh_kernel`): what a run
+        folder and a checkpoint record, so that a resume on another kind of processor is
+        refused instead of silently changing the arithmetic."""
+        kernel = resolve_tanh_kernel(self.ddpg.tanh_kernel)
+        if kernel == self.ddpg.tanh_kernel:
+            return self
+        return dataclasses.replace(self, ddpg=dataclasses.replace(self.ddpg, tanh_kernel=kernel))
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

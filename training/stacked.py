@@ -15,6 +15,11 @@ same way: twin critics are a stack of 2K, a Gaussian actor is an MLP with two ou
 
 No autograd: the update is a fixed list of about 40 kernels whatever K is; at the paper's
 sizes (64x64, batch 32) torch's per-op overhead, not arithmetic, is the cost of an update.
+
+A tanh layer is computed by torch's own kernel or as 2 sigmoid(2x) - 1 (``tanh_kernel``,
+:func:`resolve_tanh_kernel`): on a processor where torch runs its AVX2 kernels, its float32
+tanh is 3-4 times the cost of its sigmoid, and it was the largest single cost of 8 stacked
+seeds. Both are element-wise, so seed k of an ensemble still equals seed k alone bit for bit.
 """
 
 from __future__ import annotations
@@ -26,6 +31,53 @@ import torch
 from torch import nn
 
 _ACTIVATIONS = ("tanh", "relu")
+
+#: ``tanh_kernel`` settings: 'auto' (by processor, :func:`resolve_tanh_kernel`), 'torch'
+#: (``torch.tanh``) or 'sigmoid' (:func:`tanh_via_sigmoid_`)
+TANH_KERNELS = ("auto", "torch", "sigmoid")
+
+# -1 as a 0-dim tensor: torch.add(-1, s, alpha=2) is then one kernel (a Python scalar first
+# argument is not accepted)
+_MINUS_ONE = torch.tensor(-1.0)
+
+
+def resolve_tanh_kernel(kernel: str = "auto") -> str:
+    """The tanh kernel a ``tanh_kernel`` setting means on this processor: 'torch' or 'sigmoid'.
+
+    'auto' is 'sigmoid' where torch's CPU capability is AVX2 (``torch.backends.cpu.
+    get_cpu_capability()``; on the AMD EPYC Zen 1 of this project, 2026-12-22, float32 tanh
+    took 3.4-4.6 ns an element, sigmoid 1.0-1.4) and 'torch' elsewhere: with AVX-512 torch's
+    tanh takes 0.34 ns an element, and the shipped weights were trained there with it (so
+    'auto' keeps reproducing them byte for byte on such a processor).
+    """
+    if kernel not in TANH_KERNELS:
+        raise ValueError(f"tanh_kernel must be one of {TANH_KERNELS}, got {kernel!r}")
+    if kernel != "auto":
+        return kernel
+    return "sigmoid" if torch.backends.cpu.get_cpu_capability() == "AVX2" else "torch"
+
+
+def numerics(tanh_kernel: str = "auto") -> dict[str, str]:
+    """What trained bits hang on beside the config: torch's version, its CPU capability and
+    the tanh kernel a ``tanh_kernel`` setting means here (recorded with a policy, printed by
+    the training benchmark)."""
+    return {"torch": torch.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "tanh_kernel": resolve_tanh_kernel(tanh_kernel)}
+
+
+def tanh_via_sigmoid_(z: torch.Tensor) -> torch.Tensor:
+    """tanh z = 2 sigmoid(2 z) - 1, in place on z (float32: at most 1.8e-7 from the exact
+    tanh in absolute terms, against 3e-8 for torch.tanh; near 0 the relative error grows, as
+    the subtraction cancels)."""
+    return tanh_of_doubled_(z.mul_(2.0))
+
+
+def tanh_of_doubled_(z2: torch.Tensor) -> torch.Tensor:
+    """tanh(z2 / 2) = 2 sigmoid(z2) - 1, in place on z2 = 2 z: two element-wise kernels
+    (:class:`StackedMLP` gets 2 z from its matmul, ``baddbmm``'s alpha = beta = 2; a product
+    by 2 is exact in binary floating point, so the doubling costs no rounding)."""
+    s = z2.sigmoid_()
+    return torch.add(_MINUS_ONE, s, alpha=2.0, out=s)
 
 
 class ParamStore:
@@ -57,15 +109,18 @@ class ParamStore:
 class StackedMLP:
     """K MLPs ``sizes[0] -> ... -> sizes[-1]`` with ``activation`` between layers (none after
     the last), weights in a :class:`ParamStore` under ``<name>.<layer>.w`` (K, in, out) and
-    ``<name>.<layer>.b`` (K, 1, out)."""
+    ``<name>.<layer>.b`` (K, 1, out). ``tanh_kernel``: how a tanh layer is computed
+    (:data:`TANH_KERNELS`; 'auto' is resolved here, :func:`resolve_tanh_kernel`)."""
 
-    def __init__(self, name: str, sizes: Sequence[int], k: int, activation: str = "tanh"):
+    def __init__(self, name: str, sizes: Sequence[int], k: int, activation: str = "tanh",
+                 tanh_kernel: str = "torch"):
         if activation not in _ACTIVATIONS:
             raise ValueError(f"activation must be one of {_ACTIVATIONS}, got {activation!r}")
         self.name = name
         self.sizes = tuple(int(s) for s in sizes)
         self.k = int(k)
         self.activation = activation
+        self.tanh_kernel = resolve_tanh_kernel(tanh_kernel)
         self.n_layers = len(self.sizes) - 1
 
     def shapes(self) -> dict[str, tuple[int, ...]]:
@@ -99,13 +154,18 @@ class StackedMLP:
         """Output (K, B, out) and the layer inputs [x, h_1, ..., h_{L-1}] for ``backward``."""
         acts = [x]
         h = x
+        # the sigmoid form of tanh takes 2 z, which the matmul gives at no extra kernel
+        doubled = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
         for i in range(self.n_layers):
-            z = _affine(h, params[2 * i], params[2 * i + 1])
             if i < self.n_layers - 1:      # in place: z is not kept (fewer live buffers)
-                h = z.tanh_() if self.activation == "tanh" else z.relu_()
+                z = _affine(h, params[2 * i], params[2 * i + 1], 2.0 if doubled else 1.0)
+                if doubled:
+                    h = tanh_of_doubled_(z)
+                else:
+                    h = z.tanh_() if self.activation == "tanh" else z.relu_()
                 acts.append(h)
             else:
-                h = z
+                h = _affine(h, params[2 * i], params[2 * i + 1])
         return h, acts
 
     def _act_grad(self, g: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
@@ -150,8 +210,9 @@ class StackedMLP:
         return None
 
 
-def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """h w + b per seed, (K, B, in) x (K, in, out) + (K, 1, out).
+def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.0
+            ) -> torch.Tensor:
+    """scale (h w + b) per seed, (K, B, in) x (K, in, out) + (K, 1, out).
 
     A layer of width 1 (the Q and action outputs) is an element-wise product and a sum, not a
     matmul: torch's CPU bmm takes another code path (another summation order) for a batch of
@@ -159,8 +220,11 @@ def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     in an ensemble; element-wise ops and reductions do not depend on K.
     """
     if w.shape[2] == 1:
-        return (h * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
-    return torch.baddbmm(b, h, w)
+        z = (h * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
+        return z if scale == 1.0 else z.mul_(scale)
+    if scale == 1.0:
+        return torch.baddbmm(b, h, w)
+    return torch.baddbmm(b, h, w, beta=scale, alpha=scale)
 
 
 def clip_grad_norm_per_seed(grads: list[torch.Tensor], max_norm: float) -> None:

@@ -41,6 +41,7 @@ import yaml
 from training.config import ConfigError, TrainConfig, load_config
 from training.algorithms import make_learner
 from training.ddpg import NonFiniteLossError
+from training.stacked import numerics
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
@@ -96,6 +97,9 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
         "controller": {"switch_radius_L": cfg.controller.switch_radius_L,
                        "final_radius_L": cfg.controller.final_radius_L},
         "config": cfg.to_dict(),
+        # what the trained bits hang on beside the config (training/README.md, "Bit for bit
+        # means on one kind of processor")
+        "numerics": numerics(cfg.ddpg.tanh_kernel),
         "git_commit": git_commit(),
         "git_dirty": git_dirty(),
     }
@@ -268,7 +272,7 @@ class Trainer:
                  seeds: Optional[Sequence[int]] = None,
                  run_dirs: Optional[Sequence[Path]] = None):
         use_one_core()
-        self.cfg = cfg
+        self.cfg = cfg = cfg.on_this_machine()
         self.seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
         if len(set(self.seeds)) != len(self.seeds) or not self.seeds:
             raise ValueError(f"seeds must be distinct and at least one, got {self.seeds}")
@@ -507,12 +511,29 @@ def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -
     if "algorithm" not in saved and now.get("algorithm") == "ddpg":
         # a DDPG checkpoint from before the algorithm choice (no algorithm/td3/sac keys)
         saved.update({k: now[k] for k in ("algorithm", "td3", "sac") if k in now})
+    if isinstance(saved.get("ddpg"), dict):
+        # a checkpoint from before the tanh kernel choice: torch's tanh was the only one
+        saved["ddpg"].setdefault("tanh_kernel", "torch")
     saved.pop("total_steps", None)
     now.pop("total_steps", None)
     if saved != now:
-        diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
+        diff = _differing_keys(saved, now)
+        hint = (" (ddpg.tanh_kernel: this processor's 'auto' differs from the checkpoint's; "
+                "set it in the config to resume)") if "ddpg.tanh_kernel" in diff else ""
         raise SystemExit(f"{path}: checkpoint was made with another config (differs in "
-                         f"{diff}); refusing to resume (use a new --run-dir)")
+                         f"{diff}){hint}; refusing to resume (use a new --run-dir)")
+
+
+def _differing_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
+    """The dotted keys whose values differ between two config dicts (sections opened)."""
+    out = []
+    for k in sorted(set(a) | set(b)):
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += _differing_keys(x, y, f"{prefix}{k}.")
+        elif x != y:
+            out.append(f"{prefix}{k}")
+    return out
 
 
 def plot_training(csv_path: Path, png_path: Path, title: str = "") -> None:
@@ -573,10 +594,10 @@ def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
 
 
 def write_run_config(cfg: TrainConfig, run_dir: Path) -> None:
-    """``config.yaml`` of a run folder: the resolved config."""
+    """``config.yaml`` of a run folder: the resolved config (its tanh kernel this machine's)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
-    yaml.safe_dump(cfg.to_dict(), buf, sort_keys=False)
+    yaml.safe_dump(cfg.on_this_machine().to_dict(), buf, sort_keys=False)
     (run_dir / "config.yaml").write_text(buf.getvalue())
 
 

@@ -1,0 +1,109 @@
+"""The tanh kernels of the stacked learner (training/stacked.py): torch's own, or
+2 sigmoid(2x) - 1; which one 'auto' picks, and what a run records of it."""
+import json
+
+import pytest
+import torch
+
+from training.config import ConfigError, config_from_dict
+from training.stacked import (TANH_KERNELS, StackedMLP, resolve_tanh_kernel,
+                              tanh_via_sigmoid_)
+from training.train import Trainer, write_run_config
+from training_kit import tiny_config
+
+
+def test_the_sigmoid_form_is_tanh_to_2e_7_and_saturates_exactly():
+    x = torch.linspace(-12.0, 12.0, 400_001)
+    exact = torch.tanh(x.double())
+    y = tanh_via_sigmoid_(x.clone())
+    err = (y.double() - exact).abs().max().item()
+    assert err <= 2e-7, err
+    assert (torch.tanh(x).double() - exact).abs().max().item() <= 5e-8   # torch's, for scale
+    big = torch.tensor([-30.0, -10.0, 10.0, 30.0])
+    assert tanh_via_sigmoid_(big.clone()).tolist() == [-1.0, -1.0, 1.0, 1.0]
+    assert tanh_via_sigmoid_(torch.zeros(3)).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_the_sigmoid_form_works_in_place():
+    z = torch.randn(2, 32, 64)
+    out = tanh_via_sigmoid_(z)
+    assert out.data_ptr() == z.data_ptr()
+
+
+@pytest.mark.parametrize("capability, kernel", [("AVX2", "sigmoid"), ("AVX512", "torch"),
+                                                ("DEFAULT", "torch")])
+def test_auto_picks_the_sigmoid_form_only_where_torch_runs_avx2(monkeypatch, capability, kernel):
+    monkeypatch.setattr(torch.backends.cpu, "get_cpu_capability", lambda: capability)
+    assert resolve_tanh_kernel("auto") == kernel
+    assert resolve_tanh_kernel("torch") == "torch" and resolve_tanh_kernel("sigmoid") == "sigmoid"
+    assert StackedMLP("a", (4, 8, 1), 2).tanh_kernel == "torch"          # the layer's default
+    assert StackedMLP("a", (4, 8, 1), 2, tanh_kernel="auto").tanh_kernel == kernel
+
+
+def test_an_unknown_kernel_is_refused_with_its_name():
+    with pytest.raises(ValueError, match=r"tanh_kernel must be one of .*'fast'"):
+        resolve_tanh_kernel("fast")
+    with pytest.raises(ConfigError, match=r"field 'ddpg'.*tanh_kernel"):
+        config_from_dict({"ddpg": {"tanh_kernel": "fast"}})
+    assert set(TANH_KERNELS) == {"auto", "torch", "sigmoid"}
+
+
+def test_the_two_kernels_give_the_same_layer_to_float_rounding():
+    """Same weights, both kernels: outputs and input gradients agree to a few 1e-7 (so the
+    trained bits differ, the function learnt does not)."""
+    torch.manual_seed(0)
+    nets = {k: StackedMLP("c", (5, 64, 64, 1), 3, tanh_kernel=k) for k in ("torch", "sigmoid")}
+    params = [torch.randn(3, 5, 64) * 0.4, torch.randn(3, 1, 64) * 0.1,
+              torch.randn(3, 64, 64) * 0.15, torch.randn(3, 1, 64) * 0.1,
+              torch.randn(3, 64, 1) * 0.15, torch.randn(3, 1, 1) * 0.1]
+    x = torch.randn(3, 32, 5)
+    out = {}
+    for k, net in nets.items():
+        y, acts = net.forward(params, x)
+        dx = net.backward(params, acts, torch.ones_like(y), input_rows=slice(None))
+        out[k] = (y, dx)
+    torch.testing.assert_close(out["sigmoid"][0], out["torch"][0], rtol=0, atol=2e-6)
+    torch.testing.assert_close(out["sigmoid"][1], out["torch"][1], rtol=0, atol=2e-6)
+    assert not torch.equal(out["sigmoid"][0], out["torch"][0])      # two kernels, not one
+
+
+def test_a_run_records_the_kernel_it_used_and_a_resume_must_use_the_same(tmp_path):
+    cfg = tiny_config(total=320)
+    cfg.checkpoint_interval_steps = 160
+    assert cfg.ddpg.tanh_kernel == "auto"             # the shipped configs leave it to 'auto'
+    write_run_config(cfg, tmp_path / "r")             # as train.py and a sweep trial do
+    here = resolve_tanh_kernel("auto")
+    assert f"tanh_kernel: {here}" in (tmp_path / "r" / "config.yaml").read_text()
+    tr = Trainer(cfg, tmp_path / "r", progress=False)
+    tr.run()
+    meta = json.loads((tmp_path / "r" / "policy_final.json").read_text())
+    assert meta["numerics"]["tanh_kernel"] == here
+    assert meta["numerics"]["cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    other = {"torch": "sigmoid", "sigmoid": "torch"}[here]
+    again = tiny_config(total=640)
+    again.checkpoint_interval_steps = 160
+    again.ddpg.tanh_kernel = other
+    with pytest.raises(SystemExit, match=r"differs in \['ddpg.tanh_kernel'\]"):
+        Trainer(again, tmp_path / "r", progress=False).load_checkpoint()
+    again.ddpg.tanh_kernel = here
+    Trainer(again, tmp_path / "r", progress=False).load_checkpoint()   # the same: resumes
+
+
+def test_a_checkpoint_from_before_the_kernel_choice_resumes_with_torchs_tanh(tmp_path):
+    cfg = tiny_config(total=320)
+    cfg.checkpoint_interval_steps = 160
+    cfg.ddpg.tanh_kernel = "torch"
+    tr = Trainer(cfg, tmp_path / "old", progress=False)
+    tr.run()
+    sd = torch.load(tr.checkpoint_path, weights_only=True)
+    saved = json.loads(sd["config"])
+    del saved["ddpg"]["tanh_kernel"]
+    sd["config"] = json.dumps(saved)
+    torch.save(sd, tr.checkpoint_path)
+    cfg2 = tiny_config(total=640)
+    cfg2.checkpoint_interval_steps = 160
+    cfg2.ddpg.tanh_kernel = "torch"
+    Trainer(cfg2, tmp_path / "old", progress=False).load_checkpoint()
+    cfg2.ddpg.tanh_kernel = "sigmoid"
+    with pytest.raises(SystemExit, match="ddpg.tanh_kernel"):
+        Trainer(cfg2, tmp_path / "old", progress=False).load_checkpoint()
