@@ -6,8 +6,7 @@ import pytest
 import torch
 
 from training.config import ConfigError, config_from_dict
-from training.stacked import (TANH_KERNELS, StackedMLP, resolve_tanh_kernel,
-                              tanh_via_sigmoid_)
+from training.stacked import TANH_KERNELS, StackedMLP, resolve_tanh_kernel, tanh_of_doubled_
 from training.train import Trainer, write_run_config
 from training_kit import tiny_config
 
@@ -15,19 +14,41 @@ from training_kit import tiny_config
 def test_the_sigmoid_form_is_tanh_to_2e_7_and_saturates_exactly():
     x = torch.linspace(-12.0, 12.0, 400_001)
     exact = torch.tanh(x.double())
-    y = tanh_via_sigmoid_(x.clone())
+    y = tanh_of_doubled_(2.0 * x)
     err = (y.double() - exact).abs().max().item()
     assert err <= 2e-7, err
     assert (torch.tanh(x).double() - exact).abs().max().item() <= 5e-8   # torch's, for scale
-    big = torch.tensor([-30.0, -10.0, 10.0, 30.0])
-    assert tanh_via_sigmoid_(big.clone()).tolist() == [-1.0, -1.0, 1.0, 1.0]
-    assert tanh_via_sigmoid_(torch.zeros(3)).tolist() == [0.0, 0.0, 0.0]
+    big = torch.tensor([-60.0, -20.0, 20.0, 60.0])
+    assert tanh_of_doubled_(big).tolist() == [-1.0, -1.0, 1.0, 1.0]
+    assert tanh_of_doubled_(torch.zeros(3)).tolist() == [0.0, 0.0, 0.0]
 
 
 def test_the_sigmoid_form_works_in_place():
     z = torch.randn(2, 32, 64)
-    out = tanh_via_sigmoid_(z)
-    assert out.data_ptr() == z.data_ptr()
+    assert tanh_of_doubled_(z).data_ptr() == z.data_ptr()
+
+
+@pytest.mark.parametrize("tanh_kernel", ["torch", "sigmoid"])
+@pytest.mark.parametrize("rows, width", [(32, 64), (16, 64), (10, 50), (7, 13), (5, 3)])
+def test_a_seed_in_a_stack_is_computed_as_alone_at_any_size(tanh_kernel, rows, width):
+    """Seed k of K = 3 equals the same seed alone, bit for bit, outputs and activations, also
+    at sizes whose element count is not a whole number of vectors (there torch's scalar tail
+    loop would give a seed alone other sigmoid bits than in the stack, were it not padded)."""
+    torch.set_num_threads(1)          # as the trainer runs (one thread: one loop, one tail)
+    g = torch.Generator().manual_seed(0)
+    k = 3
+    sizes = (5, width, width, 1)
+    stack = StackedMLP("a", sizes, k, tanh_kernel=tanh_kernel)
+    alone = StackedMLP("a", sizes, 1, tanh_kernel=tanh_kernel)
+    params = [torch.randn(k, 5, width, generator=g), torch.randn(k, 1, width, generator=g),
+              torch.randn(k, width, width, generator=g) * 0.3, torch.randn(k, 1, width, generator=g),
+              torch.randn(k, width, 1, generator=g), torch.randn(k, 1, 1, generator=g)]
+    x = torch.randn(k, rows, 5, generator=g) * 2
+    y, acts = stack.forward(params, x)
+    for j in range(k):
+        y1, acts1 = alone.forward([p[j:j + 1].clone() for p in params], x[j:j + 1].clone())
+        assert torch.equal(y1[0], y[j])
+        assert all(torch.equal(a1[0], a[j]) for a1, a in zip(acts1, acts))
 
 
 @pytest.mark.parametrize("capability, kernel", [("AVX2", "sigmoid"), ("AVX512", "torch"),

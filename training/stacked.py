@@ -33,7 +33,7 @@ from torch import nn
 _ACTIVATIONS = ("tanh", "relu")
 
 #: ``tanh_kernel`` settings: 'auto' (by processor, :func:`resolve_tanh_kernel`), 'torch'
-#: (``torch.tanh``) or 'sigmoid' (:func:`tanh_via_sigmoid_`)
+#: (``torch.tanh``) or 'sigmoid' (2 sigmoid(2z) - 1, :func:`tanh_of_doubled_`)
 TANH_KERNELS = ("auto", "torch", "sigmoid")
 
 # -1 as a 0-dim tensor: torch.add(-1, s, alpha=2) is then one kernel (a Python scalar first
@@ -65,19 +65,34 @@ def numerics(tanh_kernel: str = "auto") -> dict[str, str]:
             "tanh_kernel": resolve_tanh_kernel(tanh_kernel)}
 
 
-def tanh_via_sigmoid_(z: torch.Tensor) -> torch.Tensor:
-    """tanh z = 2 sigmoid(2 z) - 1, in place on z (float32: at most 1.8e-7 from the exact
-    tanh in absolute terms, against 3e-8 for torch.tanh; near 0 the relative error grows, as
-    the subtraction cancels)."""
-    return tanh_of_doubled_(z.mul_(2.0))
-
-
 def tanh_of_doubled_(z2: torch.Tensor) -> torch.Tensor:
     """tanh(z2 / 2) = 2 sigmoid(z2) - 1, in place on z2 = 2 z: two element-wise kernels
-    (:class:`StackedMLP` gets 2 z from its matmul, ``baddbmm``'s alpha = beta = 2; a product
-    by 2 is exact in binary floating point, so the doubling costs no rounding)."""
+    (float32: at most 1.8e-7 from the exact tanh in absolute terms, against 3e-8 for
+    torch.tanh; near 0 the relative error grows, as the subtraction cancels)."""
     s = z2.sigmoid_()
     return torch.add(_MINUS_ONE, s, alpha=2.0, out=s)
+
+
+#: torch's element-wise CPU loop runs the last (n mod 2V) elements of a tensor (V floats a
+#: vector register: 8 with AVX2, 16 with AVX-512) through its scalar code, whose sigmoid differs
+#: from the vector code's in the last bit for about 1 value in 30 (its tanh does not). Where a
+#: layer's per-seed size is not a multiple of this, the sigmoid form runs on a buffer padded by
+#: as many elements, so that no seed's element falls in that tail, whatever K is.
+_WHOLE_VECTORS = 64
+
+
+def _tanh_layer_via_sigmoid(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """tanh(h w + b) per seed as 2 sigmoid(2 (h w + b)) - 1; the doubling rides on the
+    matmul (``baddbmm``'s alpha = beta = 2: a product by 2 is exact in binary floating point)."""
+    shape = (h.shape[0], h.shape[1], w.shape[2])
+    if shape[1] * shape[2] % _WHOLE_VECTORS == 0:     # the paper's sizes: no tail, no copy
+        return tanh_of_doubled_(_affine(h, w, b, 2.0))
+    n = math.prod(shape)
+    flat = torch.empty(n + _WHOLE_VECTORS)
+    z2 = flat[:n].view(shape)
+    z2.copy_(_affine(h, w, b, 2.0))
+    tanh_of_doubled_(flat)          # the padding's values are never read
+    return z2
 
 
 class ParamStore:
@@ -154,18 +169,18 @@ class StackedMLP:
         """Output (K, B, out) and the layer inputs [x, h_1, ..., h_{L-1}] for ``backward``."""
         acts = [x]
         h = x
-        # the sigmoid form of tanh takes 2 z, which the matmul gives at no extra kernel
-        doubled = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
+        via_sigmoid = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
         for i in range(self.n_layers):
-            if i < self.n_layers - 1:      # in place: z is not kept (fewer live buffers)
-                z = _affine(h, params[2 * i], params[2 * i + 1], 2.0 if doubled else 1.0)
-                if doubled:
-                    h = tanh_of_doubled_(z)
-                else:
-                    h = z.tanh_() if self.activation == "tanh" else z.relu_()
+            w, b = params[2 * i], params[2 * i + 1]
+            if i == self.n_layers - 1:
+                h = _affine(h, w, b)
+            elif via_sigmoid:
+                h = _tanh_layer_via_sigmoid(h, w, b)
                 acts.append(h)
-            else:
-                h = _affine(h, params[2 * i], params[2 * i + 1])
+            else:                          # in place: z is not kept (fewer live buffers)
+                z = _affine(h, w, b)
+                h = z.tanh_() if self.activation == "tanh" else z.relu_()
+                acts.append(h)
         return h, acts
 
     def _act_grad(self, g: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
