@@ -1,12 +1,14 @@
 """The tanh kernels of the stacked learner (training/stacked.py): torch's own, or
-2 sigmoid(2x) - 1; which one 'auto' picks, and what a run records of it."""
+2 sigmoid(2x) - 1; which one 'auto' picks, and what a run records of it; and the check that
+a stack of seeds computes each seed as alone (the trainer warns where torch's matmul does not)."""
 import json
 
 import pytest
 import torch
 
 from training.config import ConfigError, config_from_dict
-from training.stacked import TANH_KERNELS, StackedMLP, resolve_tanh_kernel, tanh_of_doubled_
+from training.stacked import (TANH_KERNELS, StackedMLP, resolve_tanh_kernel, stack_mismatches,
+                              tanh_of_doubled_)
 from training.train import Trainer, write_run_config
 from training_kit import tiny_config
 
@@ -128,3 +130,33 @@ def test_a_checkpoint_from_before_the_kernel_choice_resumes_with_torchs_tanh(tmp
     cfg2.ddpg.tanh_kernel = "sigmoid"
     with pytest.raises(SystemExit, match="ddpg.tanh_kernel"):
         Trainer(cfg2, tmp_path / "old", progress=False).load_checkpoint()
+
+
+def test_the_paper_sizes_stack_as_the_seeds_alone():
+    """What the ensemble = alone tests rely on, at every row count the trainer uses."""
+    for net, alone_k in ((StackedMLP("actor", (7, 64, 64, 1), 8, tanh_kernel="auto"), 1),
+                         (StackedMLP("critic", (8, 64, 64, 1), 16, tanh_kernel="auto"), 2)):
+        assert stack_mismatches(net, alone_k, (16, 32, 64)) == []
+
+
+def test_a_stack_whose_matmul_depends_on_the_batch_is_reported_and_the_trainer_warns(
+        tmp_path, monkeypatch, capsys):
+    real = torch.baddbmm
+
+    def batch_dependent(b, h, w, **kw):     # as torch's would be if a batch changed its path
+        out = real(b, h, w, **kw)
+        if out.shape[0] > 1:
+            out[1:] += 1e-3
+        return out
+    monkeypatch.setattr(torch, "baddbmm", batch_dependent)
+    assert stack_mismatches(StackedMLP("a", (4, 16, 16, 1), 3), 1, (8, 5)) == [5, 8]
+    tr = Trainer(tiny_config(total=320), tmp_path / "e", progress=False, seeds=[3, 5])
+    err = capsys.readouterr().err
+    assert "not bit for bit that seed trained alone" in err and "actor at [8, 32] rows, critic at [32, 64] rows" in err
+    for seed in (3, 5):
+        log = (tmp_path / "e" / f"ddpg_paper_s{seed}" / "train.log").read_text()
+        assert "warning: at these sizes torch's batched matmul" in log
+    assert tr.seeds == [3, 5]
+    monkeypatch.setattr(torch, "baddbmm", real)
+    Trainer(tiny_config(total=320), tmp_path / "f", progress=False, seeds=[3, 5])
+    assert "warning" not in capsys.readouterr().err

@@ -225,6 +225,51 @@ class StackedMLP:
         return None
 
 
+def stack_mismatches(net: StackedMLP, alone_k: int, rows: Sequence[int], draws: int = 2
+                     ) -> list[int]:
+    """The row counts at which ``net`` (K stacked networks) computes some group of
+    ``alone_k`` of them other than a stack of those ``alone_k`` alone: forward output, weight
+    and input gradients, on random weights and inputs (``draws`` each), one torch thread as the
+    trainer.
+
+    Seed k of an ensemble equals seed k alone only while torch's CPU batched matmul gives each
+    matrix of a batch the bits it gives that matrix alone; at the paper's sizes it does, at
+    some others it does not (AMD EPYC, 2026-12-22: ``baddbmm`` of 3 rows x 50 x 50, the second
+    matrix of a batch of 2 against the same alone, in 20 of 20 draws; the first matched: the
+    code path follows the data's alignment in memory), which no ordering of ours can change.
+    The trainer warns when this is so.
+    """
+    alone = StackedMLP(net.name, net.sizes, alone_k, net.activation, net.tanh_kernel)
+    g = torch.Generator().manual_seed(0)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    bad = []
+    try:
+        for r in sorted(set(int(r) for r in rows)):
+            for _ in range(draws):
+                params = [torch.randn(shape, generator=g) * 0.3 for shape in net.shapes().values()]
+                x = torch.randn(net.k, r, net.sizes[0], generator=g)
+                full = _forward_backward(net, params, x)
+                if any(not all(torch.equal(a, b[j:j + alone_k]) for a, b in zip(
+                        _forward_backward(alone, [p[j:j + alone_k].clone() for p in params],
+                                          x[j:j + alone_k].clone()), full))
+                       for j in range(0, net.k, alone_k)):
+                    bad.append(r)
+                    break
+    finally:
+        torch.set_num_threads(threads)
+    return bad
+
+
+def _forward_backward(net: StackedMLP, params: list[torch.Tensor], x: torch.Tensor
+                      ) -> list[torch.Tensor]:
+    """Output, weight gradients and input gradient of ``net`` for dL/dy = y."""
+    y, acts = net.forward(params, x)
+    grads = [torch.empty_like(p) for p in params]
+    dx = net.backward(params, acts, y.clone(), grads, input_rows=slice(None))
+    return [y, dx, *grads]
+
+
 def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.0
             ) -> torch.Tensor:
     """scale (h w + b) per seed, (K, B, in) x (K, in, out) + (K, 1, out).

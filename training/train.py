@@ -41,7 +41,7 @@ import yaml
 from training.config import ConfigError, TrainConfig, load_config
 from training.algorithms import make_learner
 from training.ddpg import NonFiniteLossError
-from training.stacked import numerics
+from training.stacked import numerics, stack_mismatches
 from training.env import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
@@ -289,6 +289,8 @@ class Trainer:
                                     cfg.td3, cfg.sac, seeds=self.seeds)
         self.env.reset()
         self.env_steps = 0
+        if len(self.seeds) > 1:
+            self._warn_if_the_stack_is_not_the_seeds_alone()
         self.pending_updates = 0.0
         self.last_log_step = 0
         self.last_val_step = 0
@@ -307,6 +309,25 @@ class Trainer:
     def log_event(self, text: str) -> None:
         for r in self.runs:
             r.log_event(self.env_steps, text)
+
+    def _warn_if_the_stack_is_not_the_seeds_alone(self) -> None:
+        """Say so (stderr and every seed's train.log) where torch's batched matmul gives this
+        ensemble's networks other bits than each seed's alone (:func:`stack_mismatches`)."""
+        k, b = len(self.seeds), self.cfg.ddpg.batch_size
+        # the rows each network is run on: the actor on a group's ships (acting) and on a
+        # batch; the critic on a batch (targets) and on two in one pass (DDPG's TD and actor
+        # terms)
+        uses = (("actor", self.learner.actor_net, (self.cfg.num_envs, b)),
+                ("critic", self.learner.critic_net, (b, 2 * b)))
+        found = {name: stack_mismatches(net, net.k // k, rows) for name, net, rows in uses}
+        found = {name: r for name, r in found.items() if r}
+        if found:
+            where = ", ".join(f"{name} at {r} rows" for name, r in found.items())
+            text = (f"warning: at these sizes torch's batched matmul computes a stack of {k} "
+                    f"seeds' networks in other bits than one seed's ({where}): each seed of this "
+                    "ensemble is a valid run, but not bit for bit that seed trained alone")
+            print(text, file=sys.stderr)
+            self.log_event(text)
 
     # -- validation ------------------------------------------------------------------------
     def validate(self, k: int = 0) -> dict[str, Any]:
