@@ -235,8 +235,9 @@ def stack_mismatches(net: StackedMLP, alone_k: int, rows: Sequence[int], draws: 
     Seed k of an ensemble equals seed k alone only while torch's CPU batched matmul gives each
     matrix of a batch the bits it gives that matrix alone; at the paper's sizes it does, at
     some others it does not (AMD EPYC, 2026-12-22: ``baddbmm`` of 3 rows x 50 x 50, the second
-    matrix of a batch of 2 against the same alone, in 20 of 20 draws; the first matched: the
-    code path follows the data's alignment in memory), which no ordering of ours can change.
+    matrix of a batch of 2 against the same alone, in 20 of 20 draws; the first matched, and
+    64-byte-aligned per-seed storage changed nothing: the cause is inside torch's batched
+    matmul), which no ordering of ours can change.
     The trainer warns when this is so.
     """
     alone = StackedMLP(net.name, net.sizes, alone_k, net.activation, net.tanh_kernel)
