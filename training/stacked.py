@@ -19,7 +19,8 @@ sizes (64x64, batch 32) torch's per-op overhead, not arithmetic, is the cost of 
 A tanh layer is computed by torch's own kernel or as 2 sigmoid(2x) - 1 (``tanh_kernel``,
 :func:`resolve_tanh_kernel`): on a processor where torch runs its AVX2 kernels, its float32
 tanh is 3-4 times the cost of its sigmoid, and it was the largest single cost of 8 stacked
-seeds. Both are element-wise, so seed k of an ensemble still equals seed k alone bit for bit.
+seeds. Both are element-wise, so seed k of an ensemble still equals seed k alone bit for bit,
+wherever torch's batched matmul does (:func:`stack_mismatches`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def resolve_tanh_kernel(kernel: str = "auto") -> str:
     get_cpu_capability()``; on the AMD EPYC Zen 1 of this project, 2026-12-22, float32 tanh
     took 3.4-4.6 ns an element, sigmoid 1.0-1.4) and 'torch' elsewhere: with AVX-512 torch's
     tanh takes 0.34 ns an element, and the shipped weights were trained there with it (so
-    'auto' keeps reproducing them byte for byte on such a processor).
+    'auto' keeps there the kernels that gave them back byte for byte on 2026-12-17).
     """
     if kernel not in TANH_KERNELS:
         raise ValueError(f"tanh_kernel must be one of {TANH_KERNELS}, got {kernel!r}")
