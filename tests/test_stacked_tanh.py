@@ -13,6 +13,15 @@ from training.train import Trainer, write_run_config
 from training_kit import tiny_config
 
 
+@pytest.fixture
+def one_thread():
+    """One torch thread, as the trainer runs (one loop over a tensor, one tail), then back."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def test_the_sigmoid_form_is_tanh_to_2e_7_and_saturates_exactly():
     x = torch.linspace(-12.0, 12.0, 400_001)
     exact = torch.tanh(x.double())
@@ -32,11 +41,11 @@ def test_the_sigmoid_form_works_in_place():
 
 @pytest.mark.parametrize("tanh_kernel", ["torch", "sigmoid"])
 @pytest.mark.parametrize("rows, width", [(32, 64), (16, 64), (10, 50), (7, 13), (5, 3)])
-def test_a_seed_in_a_stack_is_computed_as_alone_at_any_size(tanh_kernel, rows, width):
+def test_a_seed_in_a_stack_is_computed_as_alone_at_any_size(tanh_kernel, rows, width,
+                                                            one_thread):
     """Seed k of K = 3 equals the same seed alone, bit for bit, outputs and activations, also
     at sizes whose element count is not a whole number of vectors (there torch's scalar tail
     loop would give a seed alone other sigmoid bits than in the stack, were it not padded)."""
-    torch.set_num_threads(1)          # as the trainer runs (one thread: one loop, one tail)
     g = torch.Generator().manual_seed(0)
     k = 3
     sizes = (5, width, width, 1)
@@ -106,7 +115,8 @@ def test_a_run_records_the_kernel_it_used_and_a_resume_must_use_the_same(tmp_pat
     again = tiny_config(total=640)
     again.checkpoint_interval_steps = 160
     again.ddpg.tanh_kernel = other
-    with pytest.raises(SystemExit, match=r"differs in \['ddpg.tanh_kernel'\]"):
+    with pytest.raises(SystemExit, match=r"differs in \['ddpg.tanh_kernel'\]\) \(the checkpoint "
+                       rf"was trained with tanh_kernel '{here}'"):
         Trainer(again, tmp_path / "r", progress=False).load_checkpoint()
     again.ddpg.tanh_kernel = here
     Trainer(again, tmp_path / "r", progress=False).load_checkpoint()   # the same: resumes

@@ -253,7 +253,7 @@ def main(argv: Optional[list[str]] = None) -> int:
            "phases": phases(timing, full, cfg.num_envs),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
-           "config": str(args.config), "numerics": numerics(ours_cfg().ddpg.tanh_kernel),
+           "config": str(args.config), "numerics": numerics(args.tanh_kernel or d.tanh_kernel),
            "load_average_start": load_start}
     if args.ensemble_k > 0:
         out["ensemble"] = bench_ensemble(ours_cfg, args.steps, args.ensemble_k,

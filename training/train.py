@@ -539,8 +539,9 @@ def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -
     now.pop("total_steps", None)
     if saved != now:
         diff = _differing_keys(saved, now)
-        hint = (" (ddpg.tanh_kernel: this processor's 'auto' differs from the checkpoint's; "
-                "set it in the config to resume)") if "ddpg.tanh_kernel" in diff else ""
+        hint = (f" (the checkpoint was trained with tanh_kernel "
+                f"'{saved['ddpg']['tanh_kernel']}': set ddpg.tanh_kernel to it to resume)"
+                if "ddpg.tanh_kernel" in diff else "")
         raise SystemExit(f"{path}: checkpoint was made with another config (differs in "
                          f"{diff}){hint}; refusing to resume (use a new --run-dir)")
 
