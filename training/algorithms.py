@@ -48,7 +48,7 @@ import torch
 
 from kcs_drl_agent.policy import Actor, Critic, _mlp
 from training.ddpg import (DDPGConfig, DDPGLearner, NonFiniteLossError, ReplayBuffer,
-                           _STAT_NAMES, randn_rows)
+                           SampledBatch, _STAT_NAMES, randn_rows)
 from training.stacked import (ActorCriticViews, FlatAdam, ParamStore, StackedMLP,
                               clip_grad_norm_per_seed)
 
@@ -290,6 +290,7 @@ class TwinCriticLearner(ActorCriticViews):
         self._make_optimizers()
         self.generators = [torch.Generator().manual_seed(s) for s in self.seeds]
         self.buffer = ReplayBuffer(cfg.buffer_size, o, k)
+        self._batch = SampledBatch(k, cfg.batch_size, o)
         self.gradient_steps_done = 0
         self._acc = torch.zeros(k, len(_STAT_NAMES))
         self._acc_count = 0
@@ -361,7 +362,7 @@ class TwinCriticLearner(ActorCriticViews):
                 if o is not None]
 
     # -- acting ---------------------------------------------------------------------------
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: torch.Tensor, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised actions (K n, 1) for observations (K n, obs_size) (seed-major): TD3
         with Gaussian noise, SAC sampled from its policy (deterministic: tanh of the mean)
@@ -425,12 +426,12 @@ class TwinCriticLearner(ActorCriticViews):
         self.algo.after_actor(self, aux)
         return aloss, out[..., :1]
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def gradient_step(self, batch=None) -> None:
         """One update of every seed: critics; actor and temperature when
         ``algo.update_actor_now``; soft target update when ``algo.update_target_now``."""
         if batch is None:
-            batch = self.buffer.sample(self.cfg.batch_size, self.generators)
+            batch = self.buffer.sample(self.cfg.batch_size, self.generators, out=self._batch)
         step = self.gradient_steps_done
         closs, q_mean = self._critic_step(batch)
         self._acc[:, 0:1] += closs

@@ -99,6 +99,7 @@ class ReplayBuffer:
         self.pos = 0
         self.size = 0
         self._offsets = (torch.arange(self.k) * self.capacity).view(-1, 1)
+        self._rows = self.data.view(-1, self.data.shape[2])
 
     def add(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
             next_obs: torch.Tensor, terminated: torch.Tensor) -> None:
@@ -115,18 +116,21 @@ class ReplayBuffer:
         self.pos = int((self.pos + n) % self.capacity)
         self.size = int(min(self.size + n, self.capacity))
 
-    def sample(self, batch_size: int, generators: Sequence[torch.Generator]):
+    def sample(self, batch_size: int, generators: Sequence[torch.Generator],
+               out: Optional["SampledBatch"] = None):
         """(obs, action, reward, next_obs, terminated), each (K, batch, .); seed k's rows drawn
-        uniformly from its own buffer with its own generator."""
-        idx = torch.empty((self.k, batch_size), dtype=torch.int64)
-        for row, g in zip(idx, generators):      # = torch.randint(0, size, (batch,), g)
+        uniformly from its own buffer with its own generator. ``out``: a :class:`SampledBatch`
+        to draw into (its tensors are overwritten by the next draw; a learner reuses one, which
+        saves an allocation and the column views per step); None: a fresh one."""
+        if out is None or out.shape != (self.k, batch_size, self.obs_size):
+            out = SampledBatch(self.k, batch_size, self.obs_size)
+        for row, g in zip(out.draw_rows, generators):     # = torch.randint(0, size, (batch,), g)
             row.random_(0, self.size, generator=g)
-        d = self.data.view(-1, self.data.shape[2]).index_select(
-            0, (idx + self._offsets).view(-1)).view(self.k, batch_size, -1)
-        o = self.obs_size
-        return d[..., :o], d[..., o:o + 1], d[..., o + 1:o + 2], d[..., o + 2:2 * o + 2], \
-            d[..., 2 * o + 2:]
-
+        index = out.draws.view(-1)
+        if self.k > 1:
+            index = torch.add(out.draws, self._offsets, out=out.index.view(self.k, -1)).view(-1)
+        torch.index_select(self._rows, 0, index, out=out.rows)
+        return out.columns
     def state_dict(self) -> dict[str, Any]:
         return {"data": self.data[:, :self.size].clone(), "pos": self.pos, "size": self.size}
 
@@ -136,11 +140,37 @@ class ReplayBuffer:
         self.pos, self.size = int(sd["pos"]), n
 
 
-def randn_rows(shape: tuple[int, ...], generators: Sequence[torch.Generator]) -> torch.Tensor:
+class SampledBatch:
+    """A replay sample's storage, reusable: ``rows`` (K batch, 2 obs_size + 3) as gathered
+    from the buffer, ``columns`` the five (K, batch, .) views of it, ``draws`` (K, batch) the
+    row numbers drawn per seed."""
+
+    def __init__(self, k: int, batch_size: int, obs_size: int):
+        o = obs_size
+        self.shape = (k, batch_size, obs_size)
+        self.draws = torch.empty((k, batch_size), dtype=torch.int64)
+        self.draw_rows = list(self.draws)
+        self.index = torch.empty(k * batch_size, dtype=torch.int64)
+        self.rows = torch.empty(k * batch_size, 2 * o + 3)
+        d = self.rows.view(k, batch_size, -1)
+        self.columns = (d[..., :o], d[..., o:o + 1], d[..., o + 1:o + 2], d[..., o + 2:2 * o + 2],
+                        d[..., 2 * o + 2:])
+
+
+def randn_rows(shape: tuple[int, ...], generators: Sequence[torch.Generator],
+               pool: Optional[dict] = None) -> torch.Tensor:
     """(K, *shape) standard normal draws, row k from ``generators[k]``: row k equals
-    ``torch.randn(shape, generator=generators[k])`` (each row drawn in place, no stack copy)."""
-    out = torch.empty((len(generators), *shape))
-    for row, g in zip(out, generators):
+    ``torch.randn(shape, generator=generators[k])`` (each row drawn in place, no stack copy).
+    ``pool``: a dict keeping one tensor per shape to draw into again (the caller must not hold
+    a draw past the next one of that shape); None: a fresh tensor."""
+    drawn = None if pool is None else pool.get(shape)
+    if drawn is None:
+        out = torch.empty((len(generators), *shape))
+        drawn = (out, list(out))
+        if pool is not None:
+            pool[shape] = drawn
+    out, rows = drawn
+    for row, g in zip(rows, generators):
         row.normal_(generator=g)
     return out
 
@@ -150,6 +180,92 @@ class NonFiniteLossError(FloatingPointError):
 
 
 _STAT_NAMES = ("critic_loss", "actor_loss", "q_mean", "actor_preact_abs", "actor_saturated_frac")
+
+
+class _Constants:
+    """A learner's scalar operands as float32 0-dim tensors: an op given a Python float wraps
+    it in a tensor each call (about 2 us at these sizes); the kernels read both as the same
+    float32 value, so the results are the same bits."""
+
+    def __init__(self, cfg: DDPGConfig):
+        def t(x: float) -> torch.Tensor:
+            return torch.tensor(float(x), dtype=torch.float32)
+        self.one = t(1.0)
+        self.gamma = t(cfg.gamma)
+        self.two_over_batch = t(2.0 / cfg.batch_size)
+        self.noise_mu = t(cfg.noise_mu_rad / cfg.action_scale_rad)
+        self.noise_sigma = t(cfg.noise_sigma_action)
+
+
+def _means(q_pi: torch.Tensor, pre: torch.Tensor, dim: int = 1) -> list[torch.Tensor]:
+    """Mean Q(s, mu(s)), mean |pre-tanh| and the share of |tanh| > 0.99 (|pre| > 2.65) over
+    the batch dimension ``dim`` (kept, size 1)."""
+    pa = pre.abs()
+    means = [q_pi.mean(dim=dim), pa.mean(dim=dim), (pa > 2.65).float().mean(dim=dim)]
+    return means if dim == 1 else [m.unsqueeze(dim) for m in means]
+
+
+class StepStats:
+    """Per-seed diagnostics of the gradient steps since the last reset, in the means of
+    ``_STAT_NAMES``: each step writes one row (one ``cat``: critic loss, actor loss, the B
+    values Q(s, mu(s)) and the B pre-tanh outputs); the per-step means and their running sums
+    are taken in blocks, when ``chunk`` rows have gathered or the sums are read, in the same
+    float32 order as a per-step reduction would (so the logged figures do not depend on the
+    block size)."""
+
+    def __init__(self, k: int, batch_size: int, chunk: int = 256):
+        self.k, self.batch_size = k, batch_size
+        self._rows = torch.empty(chunk, k, 2 + 2 * batch_size)
+        self._slots = list(self._rows)
+        self._n = 0                      # rows written since the last fold
+        self._sums = torch.zeros(k, len(_STAT_NAMES))
+        self._pending: Optional[torch.Tensor] = None   # this step's means, other batch sizes
+        self.count = 0                   # steps counted since the last reset
+
+    def row(self, closs: torch.Tensor, aloss: torch.Tensor, q_pi: torch.Tensor,
+            pre: torch.Tensor) -> torch.Tensor:
+        """Record this step ((K, 1), (K, 1), (K, B, 1), (K, B, 1)), counted once :meth:`commit`
+        is called; returns a (K, >= 2) tensor whose first two columns are the losses."""
+        if q_pi.shape[1] != self.batch_size:         # a caller's batch of another size
+            self._fold()                             # (keeps the sums in step order)
+            self._pending = torch.cat([closs, aloss] + _means(q_pi, pre), dim=1)
+            return self._pending
+        self._pending = None
+        slot = self._slots[self._n]
+        torch.cat([closs, aloss, q_pi.view(self.k, -1), pre.view(self.k, -1)], dim=1, out=slot)
+        return slot
+
+    def commit(self) -> None:
+        """Count the step last recorded."""
+        self.count += 1
+        if self._pending is not None:
+            self._sums += self._pending
+            self._pending = None
+            return
+        self._n += 1
+        if self._n == len(self._slots):
+            self._fold()
+
+    def _fold(self) -> None:
+        if self._n == 0:
+            return
+        b = self.batch_size
+        r = self._rows[:self._n]
+        per_step = torch.cat([r[..., 0:2]] + _means(r[..., 2:2 + b], r[..., 2 + b:], dim=2),
+                             dim=2)
+        for step in per_step:            # in step order, as the old per-step sums
+            self._sums += step
+        self._n = 0
+
+    def sums(self) -> torch.Tensor:
+        """(K, len(_STAT_NAMES)) sums over the counted steps."""
+        self._fold()
+        return self._sums
+
+    def reset(self) -> None:
+        self._fold()
+        self._sums.zero_()
+        self.count = 0
 
 
 class DDPGLearner(ActorCriticViews):
@@ -192,9 +308,15 @@ class DDPGLearner(ActorCriticViews):
         self.generators = [torch.Generator().manual_seed(s) for s in self.seeds]
         self.buffer = ReplayBuffer(cfg.buffer_size, o, k)
         self.gradient_steps_done = 0
-        self._acc = torch.zeros(k, len(_STAT_NAMES))
-        self._acc_count = 0
-        self._dq_actor = torch.full((k, cfg.batch_size, 1), -1.0 / cfg.batch_size)
+        self._stats = StepStats(k, cfg.batch_size)
+        self._batch = SampledBatch(k, cfg.batch_size, o)
+        self._noise: dict = {}
+        self._consts = _Constants(cfg)
+        b = cfg.batch_size
+        # dL/dQ of the critic pass [(s, a); (s, mu(s))]: 2 td / B (written each step), then
+        # -1 / B, the actor loss -mean Q(s, mu(s)) (fixed)
+        self._dq = torch.cat([torch.zeros(k, b, 1), torch.full((k, b, 1), -1.0 / b)], dim=1)
+        self._dq_td = self._dq[:, :b]
 
     def _modules(self) -> tuple[Actor, Critic]:
         c = self.cfg
@@ -221,7 +343,7 @@ class DDPGLearner(ActorCriticViews):
         return self.actor_module(0)
 
     # -- acting ---------------------------------------------------------------------------
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: torch.Tensor, explore: bool) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised actions (K n, 1) for observations (K n, obs_size) (seed-major) with
         optional Gaussian noise, and the pre-tanh output."""
@@ -230,8 +352,9 @@ class DDPGLearner(ActorCriticViews):
         pre, _ = self.actor_net.forward(self._pa, x)
         a = torch.tanh(pre)
         if explore and c.noise_sigma_rad > 0:
-            noise = randn_rows(tuple(a.shape[1:]), self.generators)
-            a = a + (c.noise_mu_rad / c.action_scale_rad + c.noise_sigma_action * noise)
+            noise = randn_rows(tuple(a.shape[1:]), self.generators, self._noise)
+            k = self._consts
+            a = a + (k.noise_mu + k.noise_sigma * noise)
             a = a.clamp_(-1.0, 1.0)
         return a.reshape(-1, 1), pre.reshape(-1, 1)
 
@@ -241,7 +364,8 @@ class DDPGLearner(ActorCriticViews):
         """r + gamma (1 - terminated) Q'(s', mu'(s')), (K, B, 1)."""
         a_next = torch.tanh(self.actor_net.forward(self._ta, nobs)[0])
         q_next = self.critic_net.forward(self._tc, torch.cat([nobs, a_next], dim=2))[0]
-        return rew + self.cfg.gamma * (1.0 - term) * q_next
+        k = self._consts
+        return rew + k.gamma * (k.one - term) * q_next
 
     def critic_loss(self, batch) -> torch.Tensor:
         """Mean squared TD error per seed (K,) on a batch of (K, B, .) tensors."""
@@ -271,7 +395,11 @@ class DDPGLearner(ActorCriticViews):
         """Critic weights from the TD rows; actor weights through dQ/da of the mu(s) rows."""
         cfg = self.cfg
         b = td.shape[1]
-        gq = torch.cat([td * (2.0 / b), self._dq_actor[:, :b]], dim=1)
+        if b == self.cfg.batch_size:
+            gq = self._dq
+            torch.mul(td, self._consts.two_over_batch, out=self._dq_td)
+        else:                                   # a batch of another size, given by a caller
+            gq = torch.cat([td * (2.0 / b), torch.full_like(td, -1.0 / b)], dim=1)
         da = self.critic_net.backward(self._pc, c_cache, gq, self._gc, weight_rows=slice(0, b),
                                       input_rows=slice(b, 2 * b),
                                       input_cols=slice(self.obs_size, self.obs_size + 1))
@@ -283,16 +411,20 @@ class DDPGLearner(ActorCriticViews):
             clip_grad_norm_per_seed(self._gc, cfg.grad_clip_norm)
             clip_grad_norm_per_seed(self._ga, cfg.grad_clip_norm)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def gradient_step(self, batch=None) -> None:
         """One DDPG update of every seed (see the class docstring); raises NonFiniteLossError
-        (weights left as before this step) when a loss of any seed is NaN/inf."""
+        (weights left as before this step) when a loss of any seed is NaN/inf. ``batch``:
+        (obs, action, reward, next_obs, terminated), each (K, B, .); None: drawn from the
+        buffer."""
         cfg = self.cfg
         if batch is None:
-            batch = self.buffer.sample(cfg.batch_size, self.generators)
+            batch = self.buffer.sample(cfg.batch_size, self.generators, out=self._batch)
         closs, aloss, td, pre, a_pi, q_pi, a_cache, c_cache = self._losses(batch)
-        if not bool(torch.isfinite(closs + aloss).all()):
-            ok = torch.isfinite(closs + aloss).view(-1).tolist()
+        row = self._stats.row(closs, aloss, q_pi, pre)
+        # one sum for the check: finite iff every loss is, short of an overflow of the sum
+        if not math.isfinite(float(row[:, :2].sum())) and not bool(row[:, :2].isfinite().all()):
+            ok = (closs + aloss).isfinite().view(-1).tolist()
             bad = [s for s, good in zip(self.seeds, ok) if not good]
             raise NonFiniteLossError(
                 f"non-finite loss at gradient step {self.gradient_steps_done} (seed(s) {bad}): "
@@ -302,31 +434,28 @@ class DDPGLearner(ActorCriticViews):
         self.optimizer.step()
         # Polyak averaging, target <- target + tau (online - target), one kernel for all
         self.target.flat.lerp_(self.params.flat, cfg.tau)
-        pa = pre.abs()
-        self._acc += torch.cat([closs, aloss, q_pi.mean(dim=1), pa.mean(dim=1),
-                                (pa > 2.65).float().mean(dim=1)], dim=1)  # |tanh| > 0.99
-        self._acc_count += 1
+        self._stats.commit()
         self.gradient_steps_done += 1
 
     def check_finite(self) -> None:
         """Raise NonFiniteLossError if a loss since the last stats reset was NaN/inf."""
-        if not bool(torch.isfinite(self._acc).all()):
+        sums = self._stats.sums()
+        if not bool(torch.isfinite(sums).all()):
             raise NonFiniteLossError(
-                f"non-finite loss within the last {self._acc_count} gradient steps "
+                f"non-finite loss within the last {self._stats.count} gradient steps "
                 f"(before step {self.gradient_steps_done}): "
-                + ", ".join(f"{k}={v}" for k, v in zip(_STAT_NAMES, self._acc.t().tolist())))
+                + ", ".join(f"{k}={v}" for k, v in zip(_STAT_NAMES, sums.t().tolist())))
 
     def pop_stats(self) -> list[dict[str, float]]:
         """Per seed: mean diagnostics since the last call, then reset (checks finiteness)."""
         self.check_finite()
-        n = max(self._acc_count, 1)
+        n = max(self._stats.count, 1)
         out = []
-        for row in self._acc.tolist():
+        for row in self._stats.sums().tolist():
             m = {k: v / n for k, v in zip(_STAT_NAMES, row)}
             m["gradient_steps"] = float(self.gradient_steps_done)
             out.append(m)
-        self._acc.zero_()
-        self._acc_count = 0
+        self._stats.reset()
         return out
 
     # -- checkpoint -------------------------------------------------------------------------

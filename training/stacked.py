@@ -146,9 +146,9 @@ class StackedMLP:
             out[f"{self.name}.{i}.b"] = (self.k, 1, self.sizes[i + 1])
         return out
 
-    def bind(self, store: ParamStore) -> list[torch.Tensor]:
-        """[w_0, b_0, w_1, b_1, ...] views of this network in ``store``."""
-        return [store[n] for n in self.shapes()]
+    def bind(self, store: ParamStore) -> "BoundParams":
+        """[w_0, b_0, w_1, b_1, ...] views of this network in ``store`` (:class:`BoundParams`)."""
+        return BoundParams([store[n] for n in self.shapes()])
 
     def load_linear(self, params: list[torch.Tensor], k: int, net: nn.Sequential) -> None:
         """Copy the nn.Linear layers of ``net`` (torch layout W (out, in)) into seed k."""
@@ -174,7 +174,7 @@ class StackedMLP:
         for i in range(self.n_layers):
             w, b = params[2 * i], params[2 * i + 1]
             if i == self.n_layers - 1:
-                h = _affine(h, w, b)
+                h = _affine(h, w, b, wt=_transposed(params, i))
             elif via_sigmoid:
                 h = _tanh_layer_via_sigmoid(h, w, b)
                 acts.append(h)
@@ -201,29 +201,74 @@ class StackedMLP:
         order as ``params``; None: no weight gradients) and returns dL/dx of the rows
         ``input_rows``, columns ``input_cols`` (None: no input gradient).
         """
+        all_rows = weight_rows == _ALL_ROWS       # no slice op where every row counts
         for i in reversed(range(self.n_layers)):
             if i < self.n_layers - 1:
                 g = self._act_grad(g, acts[i + 1])
             if grads is not None:
-                gi = g[:, weight_rows]
-                hi = acts[i][:, weight_rows]
+                gi = g if all_rows else g[:, weight_rows]
+                hi = acts[i] if all_rows else acts[i][:, weight_rows]
                 if gi.shape[2] == 1:        # see _affine: no width-1 matmul
-                    torch.sum(hi * gi, dim=1, out=grads[2 * i].view(self.k, -1))
+                    torch.sum(hi * gi, dim=1, out=_as_rows(grads, i))
                 else:
                     torch.bmm(hi.transpose(1, 2), gi, out=grads[2 * i])
                 torch.sum(gi, dim=1, keepdim=True, out=grads[2 * i + 1])
             if i > 0:
-                w = params[2 * i]
-                if w.shape[2] == 1:         # an outer product: one rounding per element
-                    g = g * w.transpose(1, 2)
+                wt = _transposed(params, i)
+                if wt.shape[1] == 1:        # an outer product: one rounding per element
+                    g = g * wt
                 else:
-                    g = torch.bmm(g, w.transpose(1, 2))
+                    g = torch.bmm(g, wt)
             elif input_rows is not None:
-                w = params[0][:, input_cols]
+                w = _input_weight(params, input_cols)
                 if w.shape[1] == 1:
                     return (g[:, input_rows] * w).sum(dim=2, keepdim=True)
                 return torch.bmm(g[:, input_rows], w.transpose(1, 2))
         return None
+
+
+_ALL_ROWS = slice(None)
+
+
+class BoundParams(list):
+    """[w_0, b_0, w_1, b_1, ...] of one stacked network (views into a :class:`ParamStore`),
+    with the views the update needs made once: each weight's transpose, each weight as
+    (K, in * out) rows, the input weight's column slices. Views follow the store's in-place
+    updates, so they stay true; making them once saves a view op (1-3 us) per use per step.
+    A plain list of tensors works wherever a BoundParams does (the views are then made at use).
+    """
+
+    def __init__(self, tensors: Sequence[torch.Tensor]):
+        super().__init__(tensors)
+        self.transposed = [w.transpose(1, 2) for w in self[0::2]]
+        self.rows = [w.view(w.shape[0], -1) for w in self[0::2]]
+        self.input_weights: dict[tuple, torch.Tensor] = {}
+
+
+def _transposed(params: list[torch.Tensor], i: int) -> torch.Tensor:
+    """Layer i's weight transposed, (K, out, in)."""
+    if isinstance(params, BoundParams):
+        return params.transposed[i]
+    return params[2 * i].transpose(1, 2)
+
+
+def _as_rows(params: list[torch.Tensor], i: int) -> torch.Tensor:
+    """Layer i's weight viewed as (K, in * out)."""
+    if isinstance(params, BoundParams):
+        return params.rows[i]
+    w = params[2 * i]
+    return w.view(w.shape[0], -1)
+
+
+def _input_weight(params: list[torch.Tensor], cols: slice) -> torch.Tensor:
+    """The rows ``cols`` of the first weight, (K, len(cols), out)."""
+    if not isinstance(params, BoundParams):
+        return params[0][:, cols]
+    key = (cols.start, cols.stop, cols.step)
+    w = params.input_weights.get(key)
+    if w is None:
+        w = params.input_weights[key] = params[0][:, cols]
+    return w
 
 
 def stack_mismatches(net: StackedMLP, alone_k: int, rows: Sequence[int], draws: int = 2
@@ -272,17 +317,18 @@ def _forward_backward(net: StackedMLP, params: list[torch.Tensor], x: torch.Tens
     return [y, dx, *grads]
 
 
-def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.0
-            ) -> torch.Tensor:
+def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.0,
+            wt: Optional[torch.Tensor] = None) -> torch.Tensor:
     """scale (h w + b) per seed, (K, B, in) x (K, in, out) + (K, 1, out).
 
     A layer of width 1 (the Q and action outputs) is an element-wise product and a sum, not a
     matmul: torch's CPU bmm takes another code path (another summation order) for a batch of
     one than for a batch of K, so a lone seed would differ in the last bits from the same seed
-    in an ensemble; element-wise ops and reductions do not depend on K.
+    in an ensemble; element-wise ops and reductions do not depend on K. ``wt``: w transposed,
+    where the caller has it made already.
     """
     if w.shape[2] == 1:
-        z = (h * w.transpose(1, 2)).sum(dim=2, keepdim=True) + b
+        z = (h * (w.transpose(1, 2) if wt is None else wt)).sum(dim=2, keepdim=True) + b
         return z if scale == 1.0 else z.mul_(scale)
     if scale == 1.0:
         return torch.baddbmm(b, h, w)
@@ -313,6 +359,10 @@ class FlatAdam:
         self.exp_avg = torch.zeros_like(param)
         self.exp_avg_sq = torch.zeros_like(param)
         self.steps = 0
+        # float32 0-dim operands: a Python float operand costs a wrapped tensor per call
+        # (about 2 us); the kernel reads either as the same float32 value
+        self._b2 = torch.tensor(float(betas[1]), dtype=param.dtype)
+        self._eps = torch.tensor(self.eps, dtype=param.dtype)
 
     def step(self) -> None:
         b1, b2 = self.betas
@@ -320,10 +370,13 @@ class FlatAdam:
         bc1 = 1.0 - b1 ** self.steps
         bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
         self.exp_avg.lerp_(self.grad, 1.0 - b1)
-        self.exp_avg_sq.mul_(b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
+        self.exp_avg_sq.mul_(self._b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
         # the denominator overwrites the gradient, which the moments no longer need (the
         # next backward writes every element anew): one flat buffer fewer in the cache
-        denom = torch.sqrt(self.exp_avg_sq, out=self.grad).div_(bc2_sqrt).add_(self.eps)
+        denom = torch.sqrt(self.exp_avg_sq, out=self.grad)
+        if bc2_sqrt != 1.0:     # x / 1 = x exactly: from about step 37 000 (b2 = 0.999) on
+            denom.div_(bc2_sqrt)
+        denom.add_(self._eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
 
     def state_dict(self) -> dict:
