@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Union
 
+import numpy as np
 import torch
 
 from kcs_drl_agent.policy import Actor, Critic
@@ -76,6 +77,14 @@ class DDPGConfig:
         return self.noise_sigma_rad / self.action_scale_rad
 
 
+ArrayLike = Union[torch.Tensor, np.ndarray]
+
+
+def _numpy(x: ArrayLike) -> np.ndarray:
+    """A CPU tensor's numpy view (no copy), or the array."""
+    return x.numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+
+
 class ReplayBuffer:
     """FIFO replay of (obs, action, reward, next_obs, terminated), K seeds side by side.
 
@@ -101,14 +110,17 @@ class ReplayBuffer:
         self._offsets = (torch.arange(self.k) * self.capacity).view(-1, 1)
         self._rows = self.data.view(-1, self.data.shape[2])
 
-    def add(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
-            next_obs: torch.Tensor, terminated: torch.Tensor) -> None:
-        """Append K n transitions (first dimension K n, seed-major), overwriting the oldest."""
-        n = obs.shape[0] // self.k
-        row = torch.cat([obs.reshape(self.k, n, -1), action.reshape(self.k, n, 1),
-                         reward.reshape(self.k, n, 1).to(self.data.dtype),
-                         next_obs.reshape(self.k, n, -1),
-                         terminated.reshape(self.k, n, 1).to(self.data.dtype)], dim=2)
+    def add(self, obs: ArrayLike, action: ArrayLike, reward: ArrayLike, next_obs: ArrayLike,
+            terminated: ArrayLike) -> None:
+        """Append K n transitions (first dimension K n, seed-major), overwriting the oldest.
+        Each argument a CPU tensor or a numpy array (obs (K n, obs_size), the others K n
+        values). The row is assembled by numpy, one call, and copied in by one torch op: per
+        batched ship step that is some 10 small torch ops fewer than a torch ``cat``."""
+        cols = [_numpy(x) for x in (obs, action, reward, next_obs, terminated)]
+        kn = cols[0].shape[0]
+        n = kn // self.k
+        row = torch.from_numpy(np.concatenate([c.reshape(kn, -1) for c in cols], axis=1,
+                                              dtype=np.float32)).view(self.k, n, -1)
         if self.pos + n <= self.capacity:
             self.data[:, self.pos:self.pos + n] = row
         else:
@@ -155,6 +167,7 @@ class SampledBatch:
         d = self.rows.view(k, batch_size, -1)
         self.columns = (d[..., :o], d[..., o:o + 1], d[..., o + 1:o + 2], d[..., o + 2:2 * o + 2],
                         d[..., 2 * o + 2:])
+        self.state_action = d[..., :o + 1]      # [obs, action]: adjacent in a replay row
 
 
 def randn_rows(shape: tuple[int, ...], generators: Sequence[torch.Generator],
@@ -381,7 +394,9 @@ class DDPGLearner(ActorCriticViews):
         y = self.td_target(rew, nobs, term)
         pre, a_cache = self.actor_net.forward(self._pa, obs)
         a_pi = torch.tanh(pre)
-        x2 = torch.cat([torch.cat([obs, obs], dim=1), torch.cat([act, a_pi], dim=1)], dim=2)
+        sa = self._batch.state_action if obs is self._batch.columns[0] else \
+            torch.cat([obs, act], dim=2)
+        x2 = torch.cat([sa, torch.cat([obs, a_pi], dim=2)], dim=1)
         q2, c_cache = self.critic_net.forward(self._pc, x2)
         td = q2[:, :b] - y
         closs = td.square().mean(dim=1)          # (K, 1)

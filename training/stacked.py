@@ -172,10 +172,12 @@ class StackedMLP:
         h = x
         via_sigmoid = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
         for i in range(self.n_layers):
-            w, b = params[2 * i], params[2 * i + 1]
+            w = params[2 * i]
             if i == self.n_layers - 1:
-                h = _affine(h, w, b, wt=_transposed(params, i))
-            elif via_sigmoid:
+                h = _affine(h, w, params[2 * i + 1], wt=_transposed(params, i))
+                continue
+            b = _expanded_bias(params, i, h.shape[1])
+            if via_sigmoid:
                 h = _tanh_layer_via_sigmoid(h, w, b)
                 acts.append(h)
             else:                          # in place: z is not kept (fewer live buffers)
@@ -233,7 +235,7 @@ _ALL_ROWS = slice(None)
 class BoundParams(list):
     """[w_0, b_0, w_1, b_1, ...] of one stacked network (views into a :class:`ParamStore`),
     with the views the update needs made once: each weight's transpose, each weight as
-    (K, in * out) rows, the input weight's column slices. Views follow the store's in-place
+    (K, in * out) rows, the input weight's column slices, each bias expanded to a batch's rows. Views follow the store's in-place
     updates, so they stay true; making them once saves a view op (1-3 us) per use per step.
     A plain list of tensors works wherever a BoundParams does (the views are then made at use).
     """
@@ -243,6 +245,20 @@ class BoundParams(list):
         self.transposed = [w.transpose(1, 2) for w in self[0::2]]
         self.rows = [w.view(w.shape[0], -1) for w in self[0::2]]
         self.input_weights: dict[tuple, torch.Tensor] = {}
+        self.expanded_biases: dict[tuple, torch.Tensor] = {}
+
+
+def _expanded_bias(params: list[torch.Tensor], i: int, rows: int) -> torch.Tensor:
+    """Layer i's bias broadcast to (K, rows, out), the form ``baddbmm`` expands it to anyway
+    (made once per row count: the expand op it saves costs about 1 us a layer)."""
+    b = params[2 * i + 1]
+    if not isinstance(params, BoundParams):
+        return b
+    key = (i, rows)
+    e = params.expanded_biases.get(key)
+    if e is None:
+        e = params.expanded_biases[key] = b.expand(b.shape[0], rows, b.shape[2])
+    return e
 
 
 def _transposed(params: list[torch.Tensor], i: int) -> torch.Tensor:
