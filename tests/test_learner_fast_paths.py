@@ -69,7 +69,7 @@ def _adam_pair(steps_done: int):
 
 @pytest.mark.parametrize("steps_done", [0, 5, 36_000, 40_000])
 def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps_done):
-    """From about step 36 800 (beta2 = 0.999) sqrt(1 - beta2^t) is 1.0 in float64 and FlatAdam
+    """From step 37 412 (beta2 = 0.999) sqrt(1 - beta2^t) is 1.0 in float64 and FlatAdam
     skips the division by it; torch.optim.Adam divides. The results must be the same bits."""
     flat, grad, mine, opt, ref, g = _adam_pair(steps_done)
     for _ in range(3):
@@ -80,7 +80,7 @@ def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps
         opt.step()
         assert torch.equal(mine, ref.detach())
     divides = (1.0 - 0.999 ** (steps_done + 1)) ** 0.5 != 1.0
-    assert divides == (steps_done < 36_800)          # both paths are exercised
+    assert divides == (steps_done + 1 < 37_412)          # both paths are exercised
 
 
 def _learner(chunk: int, k: int = 2, **over) -> DDPGLearner:

@@ -143,6 +143,7 @@ class ReplayBuffer:
             index = torch.add(out.draws, self._offsets, out=out.index.view(self.k, -1)).view(-1)
         torch.index_select(self._rows, 0, index, out=out.rows)
         return out.columns
+
     def state_dict(self) -> dict[str, Any]:
         return {"data": self.data[:, :self.size].clone(), "pos": self.pos, "size": self.size}
 

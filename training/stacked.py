@@ -13,8 +13,9 @@ same way: twin critics are a stack of 2K, a Gaussian actor is an MLP with two ou
   that feed the weight gradients and of the rows/columns whose input gradient is returned
   (one critic pass serves the TD loss on (s, a) and the actor's dQ/da on (s, mu(s))).
 
-No autograd: the update is a fixed list of about 40 kernels whatever K is; at the paper's
-sizes (64x64, batch 32) torch's per-op overhead, not arithmetic, is the cost of an update.
+No autograd: the update is a fixed list of torch ops whatever K is (about 110 for DDPG,
+2026-12-22); at the paper's sizes (64x64, batch 32) torch's per-op overhead, not arithmetic,
+is the cost of an update of one seed (for 8 seeds, arithmetic is about half of it).
 
 A tanh layer is computed by torch's own kernel or as 2 sigmoid(2x) - 1 (``tanh_kernel``,
 :func:`resolve_tanh_kernel`): on a processor where torch runs its AVX2 kernels, its float32
@@ -235,9 +236,10 @@ _ALL_ROWS = slice(None)
 class BoundParams(list):
     """[w_0, b_0, w_1, b_1, ...] of one stacked network (views into a :class:`ParamStore`),
     with the views the update needs made once: each weight's transpose, each weight as
-    (K, in * out) rows, the input weight's column slices, each bias expanded to a batch's rows. Views follow the store's in-place
-    updates, so they stay true; making them once saves a view op (1-3 us) per use per step.
-    A plain list of tensors works wherever a BoundParams does (the views are then made at use).
+    (K, in * out) rows, the input weight's column slices, each bias expanded to a batch's rows.
+    Views follow the store's in-place updates, so they stay true; making them once saves a view
+    op (1-3 us) per use per step. A plain list of tensors works wherever a BoundParams does
+    (the views are then made at use).
     """
 
     def __init__(self, tensors: Sequence[torch.Tensor]):
@@ -390,7 +392,7 @@ class FlatAdam:
         # the denominator overwrites the gradient, which the moments no longer need (the
         # next backward writes every element anew): one flat buffer fewer in the cache
         denom = torch.sqrt(self.exp_avg_sq, out=self.grad)
-        if bc2_sqrt != 1.0:     # x / 1 = x exactly: from about step 37 000 (b2 = 0.999) on
+        if bc2_sqrt != 1.0:     # x / 1 = x exactly; 1.0 from step 37 412 on (b2 = 0.999)
             denom.div_(bc2_sqrt)
         denom.add_(self._eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
