@@ -151,3 +151,24 @@ def test_one_seed_with_an_infinite_loss_is_named():
     assert torch.equal(before, lrn.params.flat)
     lrn.gradient_step()                          # the stats row of the refused step is not kept
     assert lrn._stats.count == 1
+
+
+def test_the_fingerprint_tool_names_what_differs(tmp_path, capsys):
+    """tools/learner_fingerprints.py --compare: exit 0 when every fingerprint is equal, 1 and
+    the differing cases named otherwise (its --out mode is what was run across commits)."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "tools" / "learner_fingerprints.py"
+    spec = importlib.util.spec_from_file_location("learner_fingerprints", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text('{"ddpg/torch/K1": {"state": ["ab"]}, "trainer/torch": {"state": "cd"}}')
+    b.write_text('{"ddpg/torch/K1": {"state": ["ab"]}, "trainer/torch": {"state": "ce"}}')
+    assert tool.main(["--compare", str(a), str(a)]) == 0
+    assert "2 of 2 fingerprints equal" in capsys.readouterr().out
+    assert tool.main(["--compare", str(a), str(b)]) == 1
+    assert "1 of 2 fingerprints equal; differ: trainer/torch" in capsys.readouterr().out
+    case = tool.learner_case("ddpg", "torch", [0, 1], updates=3)
+    assert case == tool.learner_case("ddpg", "torch", [0, 1], updates=3)   # deterministic
+    assert case["state"][0] != case["state"][1]                            # per seed

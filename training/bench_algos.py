@@ -43,6 +43,7 @@ import torch
 
 from training.config import TrainConfig, load_config
 from training.env import ShipWaypointEnv
+from training.stacked import numerics
 from training.train import REPO_ROOT, Trainer
 from training.validation import mdp_success_rate
 
@@ -158,12 +159,14 @@ def compare(alg: str, steps: int, seeds: list[int], n_checkpoints: int) -> dict[
         c.total_steps = steps
         sb3.append(run_sb3(alg, c, s, checkpoints))
     return {"algorithm": alg, "config": str(path.relative_to(REPO_ROOT)), "steps": steps,
-            "checkpoints": checkpoints, "ours": ours, "sb3": sb3}
+            "checkpoints": checkpoints, "numerics": numerics(cfg.ddpg.tanh_kernel),
+            "ours": ours, "sb3": sb3}
 
 
 def _print(res: dict[str, Any]) -> None:
     print(f"\n{res['algorithm']} ({res['config']}, {res['steps']} steps): mean return of the "
           f"last 100 episodes at steps {res['checkpoints']}; final deterministic success")
+    print(f"  numerics: {res['numerics']}")
     for impl in ("ours", "sb3"):
         for r in res[impl]:
             print(f"  {impl:>4} seed {r['seed']}: {r['curve']}  success {r['success_rate']:.2f}"
