@@ -169,15 +169,16 @@ class StackedMLP:
     def forward(self, params: list[torch.Tensor], x: torch.Tensor
                 ) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """Output (K, B, out) and the layer inputs [x, h_1, ..., h_{L-1}] for ``backward``."""
+        params = _bound(params)
         acts = [x]
         h = x
         via_sigmoid = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
         for i in range(self.n_layers):
             w = params[2 * i]
             if i == self.n_layers - 1:
-                h = _affine(h, w, params[2 * i + 1], wt=_transposed(params, i))
+                h = _affine(h, w, params[2 * i + 1], wt=params.transposed[i])
                 continue
-            b = _expanded_bias(params, i, h.shape[1])
+            b = params.expanded_bias(i, h.shape[1])
             if via_sigmoid:
                 h = _tanh_layer_via_sigmoid(h, w, b)
                 acts.append(h)
@@ -204,6 +205,9 @@ class StackedMLP:
         order as ``params``; None: no weight gradients) and returns dL/dx of the rows
         ``input_rows``, columns ``input_cols`` (None: no input gradient).
         """
+        params = _bound(params)
+        if grads is not None:
+            grads = _bound(grads)
         all_rows = weight_rows == _ALL_ROWS       # no slice op where every row counts
         for i in reversed(range(self.n_layers)):
             if i < self.n_layers - 1:
@@ -212,18 +216,18 @@ class StackedMLP:
                 gi = g if all_rows else g[:, weight_rows]
                 hi = acts[i] if all_rows else acts[i][:, weight_rows]
                 if gi.shape[2] == 1:        # see _affine: no width-1 matmul
-                    torch.sum(hi * gi, dim=1, out=_as_rows(grads, i))
+                    torch.sum(hi * gi, dim=1, out=grads.rows[i])
                 else:
                     torch.bmm(hi.transpose(1, 2), gi, out=grads[2 * i])
                 torch.sum(gi, dim=1, keepdim=True, out=grads[2 * i + 1])
             if i > 0:
-                wt = _transposed(params, i)
+                wt = params.transposed[i]
                 if wt.shape[1] == 1:        # an outer product: one rounding per element
                     g = g * wt
                 else:
                     g = torch.bmm(g, wt)
             elif input_rows is not None:
-                w = _input_weight(params, input_cols)
+                w = params.input_weight(input_cols)
                 if w.shape[1] == 1:
                     return (g[:, input_rows] * w).sum(dim=2, keepdim=True)
                 return torch.bmm(g[:, input_rows], w.transpose(1, 2))
@@ -238,55 +242,39 @@ class BoundParams(list):
     with the views the update needs made once: each weight's transpose, each weight as
     (K, in * out) rows, the input weight's column slices, each bias expanded to a batch's rows.
     Views follow the store's in-place updates, so they stay true; making them once saves a view
-    op (1-3 us) per use per step. A plain list of tensors works wherever a BoundParams does
-    (the views are then made at use).
+    op (1-3 us) per use per step. ``forward`` and ``backward`` take a plain list of tensors too
+    (it is bound for the call: :func:`_bound`).
     """
 
     def __init__(self, tensors: Sequence[torch.Tensor]):
         super().__init__(tensors)
         self.transposed = [w.transpose(1, 2) for w in self[0::2]]
         self.rows = [w.view(w.shape[0], -1) for w in self[0::2]]
-        self.input_weights: dict[tuple, torch.Tensor] = {}
-        self.expanded_biases: dict[tuple, torch.Tensor] = {}
+        self._input_weights: dict[tuple, torch.Tensor] = {}
+        self._expanded_biases: dict[tuple, torch.Tensor] = {}
+
+    def input_weight(self, cols: slice) -> torch.Tensor:
+        """The rows ``cols`` of the first weight, (K, len(cols), out)."""
+        key = (cols.start, cols.stop, cols.step)
+        w = self._input_weights.get(key)
+        if w is None:
+            w = self._input_weights[key] = self[0][:, cols]
+        return w
+
+    def expanded_bias(self, i: int, rows: int) -> torch.Tensor:
+        """Layer i's bias broadcast to (K, rows, out), the form ``baddbmm`` expands it to
+        anyway (made once per row count: the expand op it saves costs about 1 us a layer)."""
+        key = (i, rows)
+        e = self._expanded_biases.get(key)
+        if e is None:
+            b = self[2 * i + 1]
+            e = self._expanded_biases[key] = b.expand(b.shape[0], rows, b.shape[2])
+        return e
 
 
-def _expanded_bias(params: list[torch.Tensor], i: int, rows: int) -> torch.Tensor:
-    """Layer i's bias broadcast to (K, rows, out), the form ``baddbmm`` expands it to anyway
-    (made once per row count: the expand op it saves costs about 1 us a layer)."""
-    b = params[2 * i + 1]
-    if not isinstance(params, BoundParams):
-        return b
-    key = (i, rows)
-    e = params.expanded_biases.get(key)
-    if e is None:
-        e = params.expanded_biases[key] = b.expand(b.shape[0], rows, b.shape[2])
-    return e
-
-
-def _transposed(params: list[torch.Tensor], i: int) -> torch.Tensor:
-    """Layer i's weight transposed, (K, out, in)."""
-    if isinstance(params, BoundParams):
-        return params.transposed[i]
-    return params[2 * i].transpose(1, 2)
-
-
-def _as_rows(params: list[torch.Tensor], i: int) -> torch.Tensor:
-    """Layer i's weight viewed as (K, in * out)."""
-    if isinstance(params, BoundParams):
-        return params.rows[i]
-    w = params[2 * i]
-    return w.view(w.shape[0], -1)
-
-
-def _input_weight(params: list[torch.Tensor], cols: slice) -> torch.Tensor:
-    """The rows ``cols`` of the first weight, (K, len(cols), out)."""
-    if not isinstance(params, BoundParams):
-        return params[0][:, cols]
-    key = (cols.start, cols.stop, cols.step)
-    w = params.input_weights.get(key)
-    if w is None:
-        w = params.input_weights[key] = params[0][:, cols]
-    return w
+def _bound(params: Sequence[torch.Tensor]) -> BoundParams:
+    """``params`` as a :class:`BoundParams` (a plain list is bound for this call only)."""
+    return params if isinstance(params, BoundParams) else BoundParams(params)
 
 
 def stack_mismatches(net: StackedMLP, alone_k: int, rows: Sequence[int], draws: int = 2
