@@ -117,7 +117,25 @@ def test_batched_resets_equal_resets_one_ship_at_a_time():
     for pa, pb in zip(a.paths, b.paths):
         np.testing.assert_array_equal(pa, pb)
     assert [r.bit_generator.state for r in a.rngs] == [r.bit_generator.state for r in b.rngs]
-    np.testing.assert_array_equal(a.manager.active_index, b.manager.active_index)
+    for name in ("rest_L", "goals", "steps", "episode_return"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    for name in ("_start", "_end", "_cos", "_sin", "_length", "_radius", "n_waypoints",
+                 "active_index"):
+        np.testing.assert_array_equal(getattr(a.manager, name), getattr(b.manager, name),
+                                      err_msg=name)
+    np.testing.assert_array_equal(a.disturbances.wind_nd, b.disturbances.wind_nd)
+
+
+def test_a_refused_path_leaves_the_ship_as_it_was():
+    env = BatchedShipEnv(EnvConfig(), 2, seed=0, autoreset=False)
+    env.reset()
+    env.step(np.array([0.3, -0.2]))
+    before = (env.states.copy(), env.obs.copy(), env.goals.copy(), env.steps.copy(),
+              env.manager._end.copy())
+    with pytest.raises(ValueError, match="not longer than the circle of acceptance"):
+        env.reset_ship(1, np.array([[1.0, 0.0], [9.0, 0.0]]))     # 1 L inside a 2 L circle
+    for x, y in zip(before, (env.states, env.obs, env.goals, env.steps, env.manager._end)):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_env_and_controller_build_the_same_observation():

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from kcs_guidance.paths import PathError
-from kcs_guidance.waypoints import WaypointManager, course_over_ground_rad
+from kcs_guidance.waypoints import (BatchedWaypointManager, WaypointManager,
+                                    course_over_ground_rad, path_geometry, path_geometry_batch)
 
 EAST_THEN_NORTH = np.array([[0.0, 10.0], [10.0, 10.0]])   # start (0, 0): east, then north
 
@@ -129,3 +130,55 @@ def test_course_over_ground_adds_the_sideslip():
     assert course_over_ground_rad(0.0, 1.0, 1.0) == pytest.approx(math.pi / 4)  # v > 0: east
     assert course_over_ground_rad(math.pi - 0.1, 1.0, 0.2) == pytest.approx(
         math.pi - 0.1 + math.atan(0.2) - 2 * math.pi)
+
+
+def _random_paths(rng, r, m):
+    """r random paths of m waypoints [L] turning up to 90 deg, segments 3-12 L."""
+    heading = rng.uniform(-math.pi, math.pi, (r, 1)) + np.cumsum(
+        rng.uniform(-math.pi / 2, math.pi / 2, (r, m)), axis=1)
+    step = rng.uniform(3.0, 12.0, (r, m, 1)) * np.stack((np.cos(heading), np.sin(heading)), 2)
+    return np.cumsum(step, axis=1)
+
+
+@pytest.mark.parametrize("m", [1, 4])
+def test_batched_reset_equals_resets_one_ship_at_a_time(m):
+    """``reset_rows`` (one geometry pass for R paths) leaves every array of the manager as R
+    calls of ``reset`` do, bit for bit, and the errors of the next update are the same."""
+    rng = np.random.default_rng(m)
+    paths = _random_paths(rng, 5, m)
+    starts = rng.uniform(-2.0, 2.0, (5, 2))
+    rows = np.array([4, 0, 6, 2, 3])
+    a, b = BatchedWaypointManager(7, 2.0, 0.5), BatchedWaypointManager(7, 2.0, 0.5)
+    a.reset_rows(rows, paths, starts)
+    for j, i in enumerate(rows):
+        b.reset(int(i), paths[j], starts[j])
+    for name in ("_start", "_end", "_angle", "_cos", "_sin", "_length", "_radius",
+                 "n_waypoints", "active_index", "finished"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    x, y = rng.uniform(-5, 20, 5), rng.uniform(-5, 20, 5)
+    ea, eb = a.update(x, y, rows), b.update(x, y, rows)
+    for key in ea:
+        np.testing.assert_array_equal(ea[key], eb[key], err_msg=key)
+    for j in range(5):            # and the scalar manager's geometry, path by path
+        want = path_geometry(paths[j], starts[j], 2.0, 0.5)
+        got = path_geometry_batch(paths[j:j + 1], starts[j:j + 1], 2.0, 0.5)
+        for w, g in zip(want, got):
+            np.testing.assert_array_equal(g[0], w)
+
+
+@pytest.mark.parametrize("bad, error, match", [
+    ([[5.0, 0.0], [5.0, 0.0]], PathError, "zero-length segment: waypoint 1 and waypoint 2"),
+    ([[5.0, 0.0], [math.nan, 3.0]], PathError, "waypoint 2 is not finite"),
+    ([[1.0, 0.0], [5.0, 0.0]], ValueError, "segment 1 is 1 L long, not longer than the circle"),
+])
+def test_a_bad_path_in_a_batch_is_refused_with_its_own_message_and_nothing_changes(
+        bad, error, match):
+    paths = np.array([[[10.0, 0.0], [10.0, 10.0]], bad, [[0.0, 8.0], [8.0, 8.0]]])
+    mgr = BatchedWaypointManager(3, 2.0, 0.5, max_waypoints=2)
+    before = mgr._start.copy()
+    with pytest.raises(error, match=match):
+        mgr.reset_rows(np.arange(3), paths, np.zeros((3, 2)))
+    with pytest.raises(error, match=match):          # the same words as the one-path check
+        path_geometry(np.array(bad), (0.0, 0.0), 2.0, 0.5)
+    np.testing.assert_array_equal(mgr._start, before)
+    assert not mgr.n_waypoints.any()

@@ -264,46 +264,62 @@ class BatchedShipEnv:
 
     def reset_ship(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
         """New episode for ship i; ``goal_xy_L`` (2,) or a path (M, 2) fixes the waypoints."""
-        self._start_episode(i, goal_xy_L)
+        if goal_xy_L is None:
+            self.reset_ships(np.array([i]))
+            return
+        path = np.asarray(goal_xy_L, float).reshape(-1, 2)
+        self._start_episodes(np.array([i]), path[None], np.array([self._start_speed(i)]))
         self._observe_rows(np.array([i]))
 
     def reset_ships(self, rows: np.ndarray) -> None:
         """New random episodes for ships ``rows``, drawn in that order (so each group's
-        generator is used as by ``reset_ship`` one ship at a time), observed in one batch."""
+        generator is used as by ``reset_ship`` one ship at a time), set up and observed in one
+        batch (per ship, only the draws: about 10 us, against 80 us for a ship's whole set-up)."""
         rows = np.asarray(rows, dtype=np.int64)
-        for i in rows:
-            self._start_episode(int(i))
-        if len(rows):
-            self._observe_rows(rows)
-
-    def _start_episode(self, i: int, goal_xy_L: Optional[np.ndarray] = None) -> None:
-        """reset_ship without the observation."""
+        if not len(rows):
+            return
         c = self.cfg
-        if goal_xy_L is None:
+        paths = np.empty((len(rows), c.episode_waypoints, 2))
+        u0 = np.empty(len(rows))
+        for j, i in enumerate(rows.tolist()):
             g = i // self.group_size
-            path = self.sample_path(g) if c.episode_waypoints > 1 else \
-                self.sample_goal(g).reshape(1, 2)
-        else:
-            path = np.asarray(goal_xy_L, float).reshape(-1, 2)
-        u0 = self.disturbances.reset_ship(i) if self.disturbances.on else c.start_u_nd
-        self.states[i] = initial_state(u_nd=u0, psi_rad=c.start_psi_rad)
-        self._set_path(i, path)
-        self.steps[i] = 0
-        self.prev_action[i] = 0.0
-        self.episode_return[i] = 0.0
-        if self.bases[i] is not None:
-            self.bases[i].reset(path, self.states[i])
+            paths[j] = self.sample_path(g) if c.episode_waypoints > 1 else self.sample_goal(g)
+            u0[j] = self._start_speed(i)
+        self._start_episodes(rows, paths, u0)
+        self._observe_rows(rows)
 
-    def _set_path(self, i: int, path: np.ndarray) -> None:
-        self.paths[i] = path
-        self.goals[i] = path[-1]
-        seg = np.hypot(*np.diff(path, axis=0).T) if len(path) > 1 else np.zeros(0)
-        rest = np.append(np.cumsum(seg[::-1])[::-1], 0.0)
-        if len(rest) > self.rest_L.shape[1]:
-            self.rest_L = np.pad(self.rest_L, ((0, 0), (0, len(rest) - self.rest_L.shape[1])))
-        self.rest_L[i] = 0.0
-        self.rest_L[i, :len(rest)] = rest
-        self.manager.reset(i, path, (0.0, 0.0))
+    def _start_speed(self, i: int) -> float:
+        """Ship i's start speed u' [U_des] (a new episode of its sea, when it sails one)."""
+        return self.disturbances.reset_ship(i) if self.disturbances.on else self.cfg.start_u_nd
+
+    def _start_episodes(self, rows: np.ndarray, paths: np.ndarray, u0_nd: np.ndarray) -> None:
+        """Episodes of the ships ``rows`` (R,) on paths (R, M, 2) [L] from start speeds
+        (R,) [U_des], without the observation."""
+        self._set_paths(rows, paths)         # first: a path it refuses changes nothing
+        self.states[rows] = initial_state(u_nd=0.0, psi_rad=self.cfg.start_psi_rad)
+        self.states[rows, U] = u0_nd
+        self.steps[rows] = 0
+        self.prev_action[rows] = 0.0
+        self.episode_return[rows] = 0.0
+        for i in rows.tolist():
+            if self.bases[i] is not None:
+                self.bases[i].reset(self.paths[i], self.states[i])
+
+    def _set_paths(self, rows: np.ndarray, paths: np.ndarray) -> None:
+        """Paths (R, M, 2) [L] of the ships ``rows``: goal, path length after each waypoint
+        (``rest_L``) and the waypoint manager (checked there: ``path_geometry_batch``)."""
+        r, m = paths.shape[:2]
+        self.manager.reset_rows(rows, paths, np.zeros((r, 2)))
+        for j, i in enumerate(rows.tolist()):
+            self.paths[i] = paths[j]
+        self.goals[rows] = paths[:, -1]
+        if m > self.rest_L.shape[1]:
+            self.rest_L = np.pad(self.rest_L, ((0, 0), (0, m - self.rest_L.shape[1])))
+        self.rest_L[rows] = 0.0
+        if m > 1:                            # the length after waypoint k: a reversed cumsum
+            d = paths[:, 1:] - paths[:, :-1]
+            seg = np.hypot(d[..., 0], d[..., 1])                              # (R, M - 1)
+            self.rest_L[rows, :m - 1] = np.cumsum(seg[:, ::-1], axis=1)[:, ::-1]
 
     def _observe_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """Hook: observation of ships ``rows`` into ``self.obs`` (switching applied) from the
@@ -438,7 +454,7 @@ class BatchedShipEnv:
         self.episode_return = np.array(sd["episode_return"], dtype=float)
         paths = np.array(sd["paths"], dtype=float)
         for i in range(self.n):
-            self._set_path(i, paths[i][np.isfinite(paths[i]).all(axis=1)])
+            self._set_paths(np.array([i]), paths[i][np.isfinite(paths[i]).all(axis=1)][None])
         self.manager.active_index[:] = np.asarray(sd["active_index"], dtype=np.int64)
         self.manager.finished[:] = np.asarray(sd["finished"], dtype=bool)
         self._observe_rows(np.arange(self.n))

@@ -28,7 +28,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from kcs_guidance.paths import validate_waypoints
+from kcs_guidance.paths import MIN_SEGMENT_L, PathError, validate_waypoints
 from kcs_sim.angles import ssa
 
 #: Default circle of acceptance for intermediate waypoints [L]: one lookahead distance (2 L).
@@ -73,16 +73,46 @@ def path_geometry(waypoints_L: np.ndarray, start_xy_L: Sequence[float], switch_r
     """
     wp = validate_waypoints(waypoints_L, start_xy_L=start_xy_L)
     vertices = np.vstack((np.asarray(start_xy_L, dtype=float).reshape(1, 2), wp))
-    d = np.diff(vertices, axis=0)
-    length = np.hypot(d[:, 0], d[:, 1])
-    radius = np.full(len(wp), float(switch_radius_L))
-    radius[-1] = float(final_radius_L)
+    angle, length, radius = _segment_geometry(vertices, switch_radius_L, final_radius_L)
     bad = length <= radius
     if bad.any():
         i = int(np.argmax(bad))
         raise ValueError(f"segment {i + 1} is {length[i]:.3g} L long, not longer than the "
                          f"circle of acceptance {radius[i]:.3g} L of waypoint {i + 1}")
-    return vertices, ssa(np.arctan2(d[:, 1], d[:, 0])), length, radius     # angles in [-pi, pi)
+    return vertices, angle, length, radius
+
+
+def path_geometry_batch(waypoints_L: np.ndarray, start_xy_L: np.ndarray,
+                        switch_radius_L: float, final_radius_L: float):
+    """:func:`path_geometry` of R paths of M waypoints each at once: waypoints (R, M, 2) and
+    starts (R, 2) [L] give vertices (R, M+1, 2), angles (R, M) [rad], lengths and radii
+    (R, M) [L], the same values row by row (element-wise formulas). The same checks: the first
+    path that fails one is handed to :func:`path_geometry`, which raises its error."""
+    wp = np.asarray(waypoints_L, dtype=float)
+    start = np.asarray(start_xy_L, dtype=float)
+    if wp.ndim != 3 or wp.shape[1] < 1 or wp.shape[2] != 2 or start.shape != (len(wp), 2):
+        raise PathError(f"need waypoints (R, M >= 1, 2) and starts (R, 2), got {wp.shape} "
+                        f"and {start.shape}")
+    vertices = np.concatenate((start[:, None, :], wp), axis=1)
+    angle, length, radius = _segment_geometry(vertices, switch_radius_L, final_radius_L)
+    # NaN compares False, so a non-finite path fails here too
+    ok = (length >= MIN_SEGMENT_L) & (length > radius)
+    if not ok.all():
+        i = int(np.argmin(ok.all(axis=1)))
+        path_geometry(wp[i], start[i], switch_radius_L, final_radius_L)
+        raise PathError(f"path {i} is not valid (waypoints {wp[i].tolist()})")   # not reached
+    return vertices, angle, length, radius
+
+
+def _segment_geometry(vertices: np.ndarray, switch_radius_L: float, final_radius_L: float):
+    """Angles in [-pi, pi) [rad], lengths and circle radii [L] of the segments of vertices
+    (..., M+1, 2): the radius of the last waypoint is ``final_radius_L``."""
+    dx = vertices[..., 1:, 0] - vertices[..., :-1, 0]
+    dy = vertices[..., 1:, 1] - vertices[..., :-1, 1]
+    length = np.hypot(dx, dy)
+    radius = np.full(length.shape, float(switch_radius_L))
+    radius[..., -1] = float(final_radius_L)
+    return ssa(np.arctan2(dy, dx)), length, radius
 
 
 class WaypointManager:
@@ -237,21 +267,32 @@ class BatchedWaypointManager:
 
     def reset(self, i: int, waypoints_L: np.ndarray, start_xy_L: Sequence[float]) -> None:
         """Ship i: path start -> waypoints, wp_1 active (errors as ``WaypointManager.reset``)."""
-        vertices, angle, length, radius = path_geometry(
-            waypoints_L, start_xy_L, self.switch_radius_L, self.final_radius_L)
-        m = len(length)
+        geometry = path_geometry(waypoints_L, start_xy_L, self.switch_radius_L,
+                                 self.final_radius_L)
+        self._set_rows(np.array([i]), *(a[None] for a in geometry))
+
+    def reset_rows(self, rows: np.ndarray, waypoints_L: np.ndarray, start_xy_L: np.ndarray
+                   ) -> None:
+        """:meth:`reset` of the ships ``rows`` (R,) at once: waypoints (R, M, 2), starts (R, 2)
+        [L] (:func:`path_geometry_batch`; the same checks and values as R calls of reset)."""
+        self._set_rows(np.asarray(rows, dtype=np.int64), *path_geometry_batch(
+            waypoints_L, start_xy_L, self.switch_radius_L, self.final_radius_L))
+
+    def _set_rows(self, rows, vertices, angle, length, radius) -> None:
+        m = angle.shape[1]
         if m > self._m:
             self._alloc(m)
-        self._start[i, :m] = vertices[:-1]
-        self._end[i, :m] = vertices[1:]
-        self._angle[i, :m] = angle
-        self._cos[i, :m] = [math.cos(a) for a in angle]
-        self._sin[i, :m] = [math.sin(a) for a in angle]
-        self._length[i, :m] = length
-        self._radius[i, :m] = radius
-        self.n_waypoints[i] = m
-        self.active_index[i] = 0
-        self.finished[i] = False
+        self._start[rows, :m] = vertices[:, :-1]
+        self._end[rows, :m] = vertices[:, 1:]
+        self._angle[rows, :m] = angle
+        # math.cos, as the scalar manager (numpy's cos may round differently)
+        self._cos[rows, :m] = np.array([math.cos(a) for a in angle.flat]).reshape(angle.shape)
+        self._sin[rows, :m] = np.array([math.sin(a) for a in angle.flat]).reshape(angle.shape)
+        self._length[rows, :m] = length
+        self._radius[rows, :m] = radius
+        self.n_waypoints[rows] = m
+        self.active_index[rows] = 0
+        self.finished[rows] = False
 
     def waypoints_L(self, i: int) -> np.ndarray:
         """Ship i's waypoints (M, 2) [L] (a copy)."""
