@@ -10,6 +10,7 @@ import torch
 
 from training.ddpg import (DDPGConfig, DDPGLearner, ReplayBuffer, SampledBatch, StepStats,
                            randn_rows)
+from training import adam_kernels
 from training.stacked import FlatAdam
 
 
@@ -47,12 +48,12 @@ def test_pooled_noise_equals_fresh_noise():
     assert len(pool) == 1 and pool[(4, 1)][0].data_ptr() == pooled.data_ptr()
 
 
-def _adam_pair(steps_done: int):
+def _adam_pair(steps_done: int, fused: bool):
     g = torch.Generator().manual_seed(steps_done)
     p0 = torch.randn(257, generator=g)
     mine = p0.clone()
     grad = torch.empty(257)
-    flat = FlatAdam(mine, grad, 8e-4)
+    flat = FlatAdam(mine, grad, 8e-4, fused=fused)
     ref = torch.nn.Parameter(p0.clone())
     opt = torch.optim.Adam([ref], lr=8e-4, foreach=False, fused=False)
     if steps_done:              # the same moments and step count in both
@@ -67,11 +68,18 @@ def _adam_pair(steps_done: int):
     return flat, grad, mine, opt, ref, g
 
 
+_FUSED_HERE = pytest.param(True, marks=pytest.mark.skipif(
+    not adam_kernels.matches_torch(), reason="the fused kernels round otherwise than this "
+    "torch build (FlatAdam keeps its torch ops here)"))
+
+
+@pytest.mark.parametrize("fused", [False, _FUSED_HERE])
 @pytest.mark.parametrize("steps_done", [0, 5, 36_000, 40_000])
-def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps_done):
+def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps_done, fused):
     """From step 37 412 (beta2 = 0.999) sqrt(1 - beta2^t) is 1.0 in float64 and FlatAdam
-    skips the division by it; torch.optim.Adam divides. The results must be the same bits."""
-    flat, grad, mine, opt, ref, g = _adam_pair(steps_done)
+    skips the division by it; torch.optim.Adam divides. The results must be the same bits,
+    in torch ops and in the fused kernels (where their check passed)."""
+    flat, grad, mine, opt, ref, g = _adam_pair(steps_done, fused)
     for _ in range(3):
         step_grad = torch.randn(257, generator=g)
         grad.copy_(step_grad)
@@ -172,3 +180,34 @@ def test_the_fingerprint_tool_names_what_differs(tmp_path, capsys):
     case = tool.learner_case("ddpg", "torch", [0, 1], updates=3)
     assert case == tool.learner_case("ddpg", "torch", [0, 1], updates=3)   # deterministic
     assert case["state"][0] != case["state"][1]                            # per seed
+
+
+def test_flat_adam_is_fused_only_where_the_kernels_match_torch(monkeypatch):
+    """The fused form is chosen by its check on this machine; where the check fails (another
+    torch build), FlatAdam keeps the torch ops; both are refused for a tensor they cannot
+    view."""
+    p, g = torch.zeros(10), torch.zeros(10)
+    assert FlatAdam(p, g, 1e-3).fused == adam_kernels.matches_torch()
+    monkeypatch.setattr(adam_kernels, "matches_torch", lambda: False)
+    assert not FlatAdam(p, g, 1e-3).fused
+    with pytest.raises(ValueError, match="1-D contiguous float32"):
+        FlatAdam(torch.zeros(4, 3)[:, 0], torch.zeros(4), 1e-3, fused=True)
+
+
+@pytest.mark.skipif(not adam_kernels.matches_torch(), reason="no fused kernels here")
+@pytest.mark.parametrize("n", [1, 31, 10_946, 3 * 10_946 + 5])
+def test_fused_adam_equals_the_torch_ops_over_many_steps_and_lengths(n):
+    """Lengths with and without a tail past whole vectors; steps across 37 412; gradients
+    from 1e-6 to 1e2 (the moments' roundings differ most where g^2 is tiny)."""
+    g = torch.Generator().manual_seed(n)
+    p0 = torch.randn(n, generator=g)
+    opts = [FlatAdam(p0.clone(), torch.zeros(n), 8e-4, fused=f) for f in (False, True)]
+    for step in [*range(1, 25), *range(37_400, 37_425)]:
+        grad = torch.randn(n, generator=g) * 10.0 ** (step % 9 - 6)
+        for opt in opts:
+            opt.steps = step - 1
+            opt.grad.copy_(grad)
+            opt.step()
+        a, b = opts
+        assert torch.equal(a.param, b.param) and torch.equal(a.exp_avg, b.exp_avg)
+        assert torch.equal(a.exp_avg_sq, b.exp_avg_sq), step

@@ -29,8 +29,11 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence
 
+import numpy as np
 import torch
 from torch import nn
+
+from training import adam_kernels
 
 _ACTIVATIONS = ("tanh", "relu")
 
@@ -351,15 +354,19 @@ def clip_grad_norm_per_seed(grads: list[torch.Tensor], max_norm: float) -> None:
 
 class FlatAdam:
     """Adam (Kingma & Ba 2015) on one flat tensor, as ``torch.optim.Adam`` defines it (no
-    weight decay, no amsgrad), written with public in-place tensor ops: five kernels a step.
+    weight decay, no amsgrad), written with public in-place tensor ops: five kernels a step,
+    or (``fused``) two numba loops and torch's sqrt with the same bits
+    (:mod:`training.adam_kernels`; None: fused where its check finds the bits equal here).
 
     Why not ``torch.optim.Adam(fused=True)``: its Python bookkeeping (param groups, state
     dicts, capturable checks) costs about 0.2 ms a step, a fifth of a whole DDPG update at the
-    paper's sizes. Element-wise, so K seeds in one flat tensor keep their own moments.
+    paper's sizes, and its kernel rounds otherwise. Element-wise, so K seeds in one flat tensor
+    keep their own moments.
     """
 
     def __init__(self, param: torch.Tensor, grad: torch.Tensor, lr: float,
-                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
+                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8,
+                 fused: Optional[bool] = None):
         self.param, self.grad = param, grad
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = torch.zeros_like(param)
@@ -369,12 +376,23 @@ class FlatAdam:
         # (about 2 us); the kernel reads either as the same float32 value
         self._b2 = torch.tensor(float(betas[1]), dtype=param.dtype)
         self._eps = torch.tensor(self.eps, dtype=param.dtype)
+        if fused is None:
+            fused = param.dtype == torch.float32 and adam_kernels.matches_torch()
+        self.fused = bool(fused)
+        self._arrays = tuple(adam_kernels.numpy_view(t) for t in (
+            param, grad, self.exp_avg, self.exp_avg_sq)) if self.fused else ()
+        # the float32 values torch's kernels read the Python-float operands as
+        self._f32 = (np.float32(1.0 - betas[0]), np.float32(betas[1]),
+                     np.float32(1.0 - betas[1]), np.float32(self.eps))
 
     def step(self) -> None:
         b1, b2 = self.betas
         self.steps += 1
         bc1 = 1.0 - b1 ** self.steps
         bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
+        if self.fused:
+            self._fused_step(-self.lr / bc1, bc2_sqrt)
+            return
         self.exp_avg.lerp_(self.grad, 1.0 - b1)
         self.exp_avg_sq.mul_(self._b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
         # the denominator overwrites the gradient, which the moments no longer need (the
@@ -384,6 +402,18 @@ class FlatAdam:
             denom.div_(bc2_sqrt)
         denom.add_(self._eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
+
+    def _fused_step(self, step_size: float, bc2_sqrt: float) -> None:
+        """The same step: the moments in one loop, torch's sqrt into the gradient's buffer,
+        the denominator and the parameter update in another loop."""
+        p, g, m, v = self._arrays
+        one_minus_b1, b2, one_minus_b2, eps = self._f32
+        adam_kernels.moments_(g, m, v, one_minus_b1, b2, one_minus_b2)
+        torch.sqrt(self.exp_avg_sq, out=self.grad)
+        if bc2_sqrt != 1.0:
+            adam_kernels.apply_(p, m, g, np.float32(bc2_sqrt), eps, np.float32(step_size))
+        else:
+            adam_kernels.apply_unbiased_(p, m, g, eps, np.float32(step_size))
 
     def state_dict(self) -> dict:
         return {"exp_avg": self.exp_avg.clone(), "exp_avg_sq": self.exp_avg_sq.clone(),
