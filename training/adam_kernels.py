@@ -14,8 +14,8 @@ is a property of how that torch build was compiled, not of its API, so the fused
 only where :func:`matches_torch` has found it bit for bit equal to the torch ops on this
 machine (run once per process, on a vector of random values across the steps where the
 bias correction is and is not 1); elsewhere FlatAdam keeps its torch ops. Measured on the AMD
-EPYC of 2026-12-22: 13 us instead of 31 us a step for one seed's 10 946 parameters, 89 us
-instead of 129 us for 8 seeds' 87 568 (the sqrt, kept in torch, is half of it).
+EPYC of 2026-12-22: about 12 us instead of 30 us a step for one DDPG seed's 9 154 parameters,
+about 74 us instead of 110 us for 8 seeds' 73 232 (torch's sqrt, kept, is about half of it).
 """
 
 from __future__ import annotations
