@@ -1,6 +1,7 @@
 """The DDPG learner and trainer (training/ddpg.py, training/train.py, training/config.py)."""
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -116,6 +117,7 @@ def test_explicit_backward_matches_autograd():
 
 def _with_kernel(cfg, tanh_kernel):
     cfg.ddpg.tanh_kernel = tanh_kernel
+    cfg.env.max_steps = 15          # episodes that end within the short run
     return cfg
 
 
@@ -134,6 +136,12 @@ def test_ensemble_seed_equals_the_seed_trained_alone(tmp_path, tanh_kernel):
         assert torch.equal(_weights(ens, k), _weights(alone))
         assert [r["critic_loss"] for r in ens.runs[k].rows] == \
             [r["critic_loss"] for r in alone.rows]
+        # each seed is handed the episodes of its own ships (Trainer._record_episodes)
+        episodes = [[r[c] for c in ("episodes", "return_mean100", "success_rate100")]
+                    for r in ens.runs[k].rows]
+        assert episodes[-1][0] > 0
+        np.testing.assert_array_equal(episodes, [[r[c] for c in (
+            "episodes", "return_mean100", "success_rate100")] for r in alone.rows])
         assert (tmp_path / "ens" / f"ddpg_paper_s{seed}" / "policy_final.safetensors").read_bytes() \
             == (tmp_path / f"alone{seed}" / "policy_final.safetensors").read_bytes()
 

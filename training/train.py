@@ -393,9 +393,19 @@ class Trainer:
         self.env_steps += self.cfg.num_envs
         ended = np.flatnonzero(term | trunc)
         if len(ended):
-            n = self.cfg.num_envs
-            for k, run in enumerate(self.runs):
-                run.record_episodes(info, ended[(ended >= k * n) & (ended < (k + 1) * n)])
+            self._record_episodes(info, ended)
+
+    def _record_episodes(self, info: dict[str, np.ndarray], ended: np.ndarray) -> None:
+        """Hand each seed the episodes of its ships that ended (``ended``: ship indices,
+        ascending). Only the seeds with an ended episode are visited, in plain Python: about one
+        ship a step ends with 8 seeds, and a numpy mask per seed cost some 20 us a step."""
+        n = self.cfg.num_envs
+        ships = ended.tolist()
+        start = 0
+        for j in range(1, len(ships) + 1):
+            if j == len(ships) or ships[j] // n != ships[start] // n:
+                self.runs[ships[start] // n].record_episodes(info, ended[start:j])
+                start = j
 
     def learn(self) -> None:
         """The gradient steps owed: one per ``train_every_transitions`` transitions stored."""
