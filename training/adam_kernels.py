@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import torch
 from numba import njit, types
 from numba.core.extending import intrinsic
 
@@ -52,17 +53,11 @@ def moments_(grad, exp_avg, exp_avg_sq, one_minus_b1, b2, one_minus_b2):
 
 @njit(**_JIT)
 def apply_(param, exp_avg, sqrt_v, bc2_sqrt, eps, step_size):
-    """param += step_size exp_avg / (sqrt_v / bc2_sqrt + eps), in place, float32."""
+    """param += step_size exp_avg / (sqrt_v / bc2_sqrt + eps), in place, float32 (from step
+    37 412 on bc2_sqrt is 1.0, and x / 1 = x exactly: torch's form skips that division, and
+    both give the same bits)."""
     for i in range(param.shape[0]):
         d = sqrt_v[i] / bc2_sqrt + eps
-        param[i] = param[i] + (step_size * exp_avg[i]) / d
-
-
-@njit(**_JIT)
-def apply_unbiased_(param, exp_avg, sqrt_v, eps, step_size):
-    """:func:`apply_` where sqrt(1 - b2^t) is 1.0 (no division: x / 1 = x)."""
-    for i in range(param.shape[0]):
-        d = sqrt_v[i] + eps
         param[i] = param[i] + (step_size * exp_avg[i]) / d
 
 
@@ -71,9 +66,7 @@ def matches_torch() -> bool:
     """Whether the kernels give the torch ops' bits on this machine (and torch build): a few
     FlatAdam steps of both forms, on either side of step 37 412, on 1 037 random values (a
     length that also exercises the kernels' and torch's scalar tails)."""
-    import torch
-
-    from training.stacked import FlatAdam
+    from training.stacked import FlatAdam      # here: training.stacked imports this module
     g = torch.Generator().manual_seed(12)
     n = 1037
     p0 = torch.randn(n, generator=g)
@@ -90,9 +83,9 @@ def matches_torch() -> bool:
     return all(torch.equal(a, b) for a, b in zip(*forms))
 
 
-def numpy_view(t) -> np.ndarray:
+def numpy_view(t: torch.Tensor) -> np.ndarray:
     """A numpy array sharing a contiguous float32 CPU tensor's memory."""
-    if t.dtype.itemsize != 4 or not t.is_contiguous() or t.dim() != 1:
+    if t.dtype != torch.float32 or not t.is_contiguous() or t.dim() != 1:
         raise ValueError("the fused Adam kernels take 1-D contiguous float32 tensors")
     return t.detach().numpy()
 

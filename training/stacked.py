@@ -410,10 +410,7 @@ class FlatAdam:
         one_minus_b1, b2, one_minus_b2, eps = self._f32
         adam_kernels.moments_(g, m, v, one_minus_b1, b2, one_minus_b2)
         torch.sqrt(self.exp_avg_sq, out=self.grad)
-        if bc2_sqrt != 1.0:
-            adam_kernels.apply_(p, m, g, np.float32(bc2_sqrt), eps, np.float32(step_size))
-        else:
-            adam_kernels.apply_unbiased_(p, m, g, eps, np.float32(step_size))
+        adam_kernels.apply_(p, m, g, np.float32(bc2_sqrt), eps, np.float32(step_size))
 
     def state_dict(self) -> dict:
         return {"exp_avg": self.exp_avg.clone(), "exp_avg_sq": self.exp_avg_sq.clone(),

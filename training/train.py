@@ -25,6 +25,7 @@ import argparse
 import csv
 import dataclasses
 import io
+import itertools
 import json
 import math
 import subprocess
@@ -158,7 +159,7 @@ class SeedRun:
             from tqdm import tqdm
             tqdm.write(line)
 
-    def record_episodes(self, info: dict[str, np.ndarray], ended: np.ndarray) -> None:
+    def record_episodes(self, info: dict[str, np.ndarray], ended: Sequence[int]) -> None:
         """Append the episodes that ended (ship indices of this seed's group)."""
         for i in ended:
             self.recent.append((float(info["episode_return"][i]), float(info["success"][i]),
@@ -397,15 +398,11 @@ class Trainer:
 
     def _record_episodes(self, info: dict[str, np.ndarray], ended: np.ndarray) -> None:
         """Hand each seed the episodes of its ships that ended (``ended``: ship indices,
-        ascending). Only the seeds with an ended episode are visited, in plain Python: about one
-        ship a step ends with 8 seeds, and a numpy mask per seed cost some 20 us a step."""
+        ascending). Only the seeds with an ended episode are visited: about one ship a step
+        ends with 8 seeds, and a numpy mask per seed cost some 20 us a step."""
         n = self.cfg.num_envs
-        ships = ended.tolist()
-        start = 0
-        for j in range(1, len(ships) + 1):
-            if j == len(ships) or ships[j] // n != ships[start] // n:
-                self.runs[ships[start] // n].record_episodes(info, ended[start:j])
-                start = j
+        for k, ships in itertools.groupby(ended.tolist(), key=lambda i: i // n):
+            self.runs[k].record_episodes(info, list(ships))
 
     def learn(self) -> None:
         """The gradient steps owed: one per ``train_every_transitions`` transitions stored."""
