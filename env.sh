@@ -1,6 +1,6 @@
 # Source this file (`source env.sh`) for a shell with the project's environment:
 # the venv, ROS 2 Jazzy (system install or wheels), the ros2_ws overlay, DDS kept on this
-# machine, and a `ros2` command (the real one where it exists, else tools/bin/ros2).
+# machine, and a `ros2` command (the real one where it exists, else the venv's ros2_standin).
 # Run `make setup` first (make test / make demo do it for you).
 _kcs_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
 if [ ! -f "$_kcs_root/.venv/bin/activate" ] || [ ! -f "$_kcs_root/ros2_ws/install/setup.bash" ]; then
@@ -23,11 +23,8 @@ source "$_kcs_root/ros2_ws/install/local_setup.bash"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # Every discovery slot of a domain in Fast DDS's initial peers (see the profile's comments and
 # docs/architecture.md, "DDS discovery"); a profile set before is kept.
-export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_kcs_root/ros2_ws/src/kcs_bringup/config/fastdds_localhost.xml}"
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_kcs_root/ros2_ws/src/kcs_common/config/fastdds_localhost.xml}"
 export NUMBA_CACHE_DIR="$_kcs_root/.cache/numba"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 export KCS_ROOT="$_kcs_root"
-if ! command -v ros2 >/dev/null 2>&1 || [ "$(command -v ros2)" = "$_kcs_root/tools/bin/ros2" ]; then
-  case ":$PATH:" in *":$_kcs_root/tools/bin:"*) ;; *) export PATH="$_kcs_root/tools/bin:$PATH";; esac
-fi
 unset _kcs_root

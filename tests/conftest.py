@@ -30,7 +30,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 import roskit  # noqa: E402
-from kcs_bringup.processes import dds_environment  # noqa: E402
+from kcs_experiments.processes import dds_environment  # noqa: E402
 
 # The project's Fast DDS profile (every discovery slot reachable), for this process too.
 os.environ.update(dds_environment())
@@ -108,7 +108,7 @@ def pytest_report_header(config):
             f"FASTRTPS_DEFAULT_PROFILES_FILE={os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')}")
 
 
-# The `ros2` front-end's graph daemon (tools/ros2_daemon.py) that a test starts by a `ros2 param`
+# The `ros2` front-end's graph daemon (ros2_standin/daemon.py) that a test starts by a `ros2 param`
 # call exits soon after the suite even if the stop below were missed.
 os.environ.setdefault('KCS_ROS2_DAEMON_IDLE_S', '300')
 

@@ -1,7 +1,7 @@
 """Test toolkit for headless ROS 2 tests: node processes, waiting on conditions, clean stops.
 
 Used by every node and graph test of the project:
-- `NodeProcess` (from kcs_bringup.processes, shared with the scenario runner): starts
+- `NodeProcess` (from kcs_experiments.processes, shared with the scenario runner): starts
   `ros2 run PKG EXE --ros-args ...` as a process in its own process group, logs its output
   to a file, and stops it with SIGINT, then SIGTERM, then SIGKILL, so that no orphan is left
   behind (a registry kills whatever a failing test left running).
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from kcs_bringup.processes import (NodeProcess, process_group_alive, ros2_command,  # noqa: F401
+from kcs_experiments.processes import (NodeProcess, process_group_alive, ros2_command,  # noqa: F401
                                stop_all)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +47,7 @@ def forced_domain_id() -> str:
 def ros2(*args: str, timeout_s: float = 60.0, tries: int = 5) -> subprocess.CompletedProcess:
     """``ros2 ARGS``, asked again (up to ``tries`` times) while it answers 'Node not found': a
     fresh CLI process may not have discovered a running node yet on a loaded machine, and
-    gives up after its search time as ros2cli does (tools/ros2_introspect.py NODE_SEARCH_S)."""
+    gives up after its search time as ros2cli does (ros2_standin/introspect.py NODE_SEARCH_S)."""
     for _ in range(tries):
         res = subprocess.run([ros2_command(), *args], capture_output=True, text=True,
                              timeout=timeout_s)

@@ -9,5 +9,5 @@ python -m pip install --quiet --disable-pip-version-check -r requirements/bench.
   2> >(grep -v "is ignored: it is neither a file nor a directory" >&2) || exit 1
 echo "== simulator: ros2 run kcs_sim bench --json"
 ros2 run kcs_sim bench --json || exit 1
-echo "== training: python -m training.bench_train --json --sb3-stock"
-python -m training.bench_train --json --sb3-stock
+echo "== training: python -m training.speed.trainer --json --sb3-stock"
+python -m training.speed.trainer --json --sb3-stock

@@ -20,7 +20,7 @@ import sys
 import time
 from typing import List, Sequence, Tuple
 
-from kcs_bringup.processes import NodeProcess, ros2_command
+from kcs_experiments.processes import NodeProcess, ros2_command
 
 UNKNOWN = ('param', 'get', '/nonexistent_node', 'x')
 KNOWN = ('param', 'get', '/simulator', 'speed_up')

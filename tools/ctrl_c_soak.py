@@ -62,7 +62,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    from kcs_bringup.processes import stop_all
+    from kcs_experiments.processes import stop_all
 
     try:
         with tempfile.TemporaryDirectory() as logs:
@@ -81,10 +81,10 @@ def _soak_running(args, logs: str) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.executors import SingleThreadedExecutor
 
-    from kcs_bringup.processes import NodeProcess
+    from kcs_experiments.processes import NodeProcess
     from kcs_interfaces.msg import RudderCommand, ShipState
-    from kcs_sim.messages import TOPIC_RUDDER, TOPIC_STATE
-    from kcs_sim.node_utils import QOS_HISTORY, QOS_STREAM
+    from kcs_common.messages import TOPIC_RUDDER, TOPIC_STATE
+    from kcs_common.node_utils import QOS_HISTORY, QOS_STREAM
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('ctrl_c_soak')
@@ -130,7 +130,7 @@ def _soak_running(args, logs: str) -> int:
 
 def _start_recorder(bag: str, logs: str, i: int):
     """A recorder of /kcs/state into ``bag``, once its subscription is up (its log says so)."""
-    from kcs_bringup.processes import NodeProcess
+    from kcs_experiments.processes import NodeProcess
 
     recorder = NodeProcess('kcs_recording', 'recorder', params={'output': bag}, log_dir=logs,
                            name=f'recorder_{i}')
@@ -182,7 +182,7 @@ def _states_lost(recorder, bag: str, sim_output: str) -> str:
 
 def _soak_start(args, logs: str) -> int:
     """SIGINT at a random moment of each start; the number not ended within 2 s of it."""
-    from kcs_bringup.processes import NodeProcess
+    from kcs_experiments.processes import NodeProcess
 
     moments = random.Random(args.seed)
     unclean = 0

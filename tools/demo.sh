@@ -5,4 +5,4 @@ set -uo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/project_env.sh" || exit 1
 # A domain of the demo's own, away from the tests' range (1..100).
 export ROS_DOMAIN_ID="${KCS_DEMO_DOMAIN_ID:-101}"
-exec python -m kcs_bringup.demo "$@"
+exec python -m kcs_experiments.demo "$@"

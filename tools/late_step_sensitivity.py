@@ -4,8 +4,8 @@ A real-time run applies, at each wall tick, the controller's latest answer: when
 state k comes after the tick, step k applies the answer to state k - 1. This runs the ellipse
 in process once per step j with that one step late (`OneLateStep`) and prints, per
 controller, the largest, 95th-percentile and median relative change of the RMS cross-track
-error against the on-time run. It is why tests/test_namespaced_runs.py and
-tests/test_interactive.py check a real-time run against the in-process run with the same steps
+error against the on-time run. It is why tests/graph/test_namespaced_runs.py and
+tests/graph/test_interactive.py check a real-time run against the in-process run with the same steps
 late (tests/late_steps.py), and only print its difference from the lockstep run.
 
     python3 tools/late_step_sensitivity.py [--scenario ellipse_calm] [--every 2]

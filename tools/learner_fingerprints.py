@@ -25,9 +25,9 @@ from pathlib import Path
 
 import torch
 
-from training.algorithms import make_learner
+from training.learners.twin_critic import make_learner
 from training.config import load_config
-from training.ddpg import DDPGConfig
+from training.learners.ddpg import DDPGConfig
 from training.train import REPO_ROOT, Trainer
 
 

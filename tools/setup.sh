@@ -60,6 +60,19 @@ if [ "$(cat "$STAMPS/lock.sha256" 2>/dev/null)" != "$lock_sum" ]; then
   rm -f "$STAMPS/cmake-fix"
 fi
 
+# --- 2b. the ros2 stand-in, only where the real ros2cli is missing --------------------------
+# (the wheels have rclpy but no ros2cli; a full ROS 2 install has the real `ros2`)
+standin_sum="$(cat ros2_standin/pyproject.toml | sha256sum | cut -d' ' -f1)"
+if ! "$VENV/bin/python" -c 'import ros2cli' >/dev/null 2>&1; then
+  if [ "$(cat "$STAMPS/ros2-standin" 2>/dev/null)" != "$standin_sum" ] \
+     || ! "$VENV/bin/python" -c 'import ros2_standin' >/dev/null 2>&1; then
+    log "installing the ros2 stand-in (ros2_standin/: no ros2cli here)"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps \
+      --no-build-isolation -e "$ROOT/ros2_standin" >/dev/null
+    echo "$standin_sum" > "$STAMPS/ros2-standin"
+  fi
+fi
+
 # --- 3. the CMake path fix of the wheels (wheels environment only) ---------------------------
 # The wheels' CMake export files name include folders of the machine they were built on; CMake
 # refuses non-existent paths, so point them at this Python's include folder and numpy's.

@@ -29,7 +29,7 @@ CASES = [('quadrant_1', 'pd'), ('quadrant_2', 'ddpg'), ('quadrant_3', 'pd'),
 def check_run(bag: Path) -> dict:
     """The run's summary plus the recording check (states in the bag vs simulator steps)."""
     from kcs_recording import bag_io
-    from kcs_sim import messages as m
+    from kcs_common import messages as m
 
     summary = yaml.safe_load((bag / 'run.yaml').read_text())
     steps = int(summary['steps'])
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
             break
         scenario, controller = CASES[i % len(CASES)]
         bag = args.out / f'run{i:03d}_{scenario}_{controller}'
-        proc = subprocess.run(['ros2', 'run', 'kcs_bringup', 'run_scenario', '--scenario',
+        proc = subprocess.run(['ros2', 'run', 'kcs_experiments', 'run_scenario', '--scenario',
                                scenario, '--controller', controller, '--out', str(bag),
                                '--attempts', '1'], capture_output=True, text=True)
         try:

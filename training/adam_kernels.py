@@ -1,4 +1,4 @@
-"""One-pass kernels of :class:`training.stacked.FlatAdam`: the same float32 bits as its torch
+"""One-pass kernels of :class:`training.learners.stacked.FlatAdam`: the same float32 bits as its torch
 ops, in two numba loops instead of five torch kernels.
 
 FlatAdam's torch form (``torch.optim.Adam``'s formulas) is, per element, float32:
@@ -66,7 +66,7 @@ def matches_torch() -> bool:
     """Whether the kernels give the torch ops' bits on this machine (and torch build): a few
     FlatAdam steps of both forms, on either side of step 37 412, on 1 037 random values (a
     length that also exercises the kernels' and torch's scalar tails)."""
-    from training.stacked import FlatAdam      # here: training.stacked imports this module
+    from training.learners.stacked import FlatAdam      # here: training.learners.stacked imports this module
     g = torch.Generator().manual_seed(12)
     n = 1037
     p0 = torch.randn(n, generator=g)

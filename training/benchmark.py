@@ -4,7 +4,7 @@
         [--learned NAME=POLICY.json[,POLICY.json...] ...] [--no-discover]
         [--sea-states NAME... | none]
 
-Suite: :mod:`training.heldout` (sharp corners, U-turns, long gentle curves, random
+Suite: :mod:`training.evaluation.heldout` (sharp corners, U-turns, long gentle curves, random
 multi-waypoint paths, the paper's ellipse and eight; 24 paths from seeds disjoint from
 training, validation/selection and PD tuning). Conditions: calm, the scenario wind
 (``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's wind model) and the named sea states
@@ -59,8 +59,8 @@ from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import Scenario, load_scenario
 from kcs_sim.sea import load_sea_states, sea_state
-from training.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
-from training.validation import run_paths
+from training.evaluation.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
+from training.evaluation.validation import run_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = REPO_ROOT / "docs" / "benchmark"

@@ -6,7 +6,7 @@ A config file (``training/configs/*.yaml``) has the sections ``env`` (:class:`en
 ``algorithm`` is ``td3`` or ``sac``), ``validation`` (:class:`ValidationConfig`),
 ``controller`` (:class:`ControllerConfig`) and the run keys of :class:`TrainConfig`. Missing
 keys take the defaults (the paper's values). Read and checked the project's one way
-(``kcs_sim.config_io``: size limit, no key twice, pydantic for keys and types); an unknown key,
+(``kcs_common.config_io``: size limit, no key twice, pydantic for keys and types); an unknown key,
 a wrong type or a value the dataclass refuses is a ``ConfigError`` "file: field 'x.y': problem".
 """
 
@@ -19,12 +19,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from kcs_sim.config_io import ConfigError, read_yaml_file, validate
+from kcs_common.config_io import ConfigError, read_yaml_file, validate
 
-from training.algorithms import SACConfig, TD3Config
-from training.ddpg import DDPGConfig
-from training.stacked import resolve_tanh_kernel
-from training.env import EnvConfig
+from training.learners.twin_critic import SACConfig, TD3Config
+from training.learners.ddpg import DDPGConfig
+from training.learners.stacked import resolve_tanh_kernel
+from training.envs.paper_mdp import EnvConfig
 
 
 
@@ -41,7 +41,7 @@ class ValidationConfig:
     by the number of paths completed (more is better), then by the mean RMS cross-track
     error over the paths (lower is better); with ``selection_rule: error_and_effort`` by that
     error plus ``selection_rudder_weight_L_per_deg`` times the mean |rudder| [deg]
-    (``training.validation.selection_key``). The held-out benchmark suite is never used here.
+    (``training.evaluation.validation.selection_key``). The held-out benchmark suite is never used here.
     """
 
     interval_steps: int = 40_000
@@ -59,7 +59,7 @@ class ValidationConfig:
     selection_rudder_weight_L_per_deg: float = 0.0   # w of error_and_effort [L per deg]
 
     def __post_init__(self) -> None:
-        from training.validation import check_selection
+        from training.evaluation.validation import check_selection
         check_selection(self.selection_rule, self.selection_rudder_weight_L_per_deg)
 
 
@@ -84,7 +84,7 @@ class TrainConfig:
     lock_check_after_steps: int = 100_000
     lock_saturation_frac: float = 0.9    # share of |tanh| > 0.99 that, with 0 % success, flags
     stop_on_lock: bool = False
-    algorithm: Literal["ddpg", "td3", "sac"] = "ddpg"   # the learner (training/algorithms.py)
+    algorithm: Literal["ddpg", "td3", "sac"] = "ddpg"   # the learner (training/learners/twin_critic.py)
     env: EnvConfig = field(default_factory=EnvConfig)
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)   # the learner core, every algorithm
     td3: TD3Config = field(default_factory=TD3Config)      # read when algorithm: td3
@@ -101,7 +101,7 @@ class TrainConfig:
 
     def on_this_machine(self) -> "TrainConfig":
         """This config with ``ddpg.tanh_kernel: auto`` resolved to the kernel this processor
-        runs ('torch' or 'sigmoid', :func:`training.stacked.resolve_tanh_kernel`): what a run
+        runs ('torch' or 'sigmoid', :func:`training.learners.stacked.resolve_tanh_kernel`): what a run
         folder and a checkpoint record, so that a resume on another kind of processor is
         refused instead of silently changing the arithmetic."""
         kernel = resolve_tanh_kernel(self.ddpg.tanh_kernel)
@@ -156,7 +156,7 @@ def _value_error(source: str, section: str, cls, text: str) -> ConfigError:
 
 def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     """TrainConfig from a nested dict (as read from YAML); ConfigError ``file: field:
-    problem`` (``kcs_sim.config_io``) for an unknown key, a wrong type or a bad value."""
+    problem`` (``kcs_common.config_io``) for an unknown key, a wrong type or a bad value."""
     parsed = validate(_file_model(), {} if data is None else data, source)
     values = parsed.model_dump()
     sections = {}

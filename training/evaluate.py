@@ -54,7 +54,7 @@ from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import load_scenario
 from kcs_guidance.runner import run_closed_loop
-from training.validation import mdp_success_rate, random_paths, run_paths
+from training.evaluation.validation import mdp_success_rate, random_paths, run_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PD_TUNED = REPO_ROOT / "training" / "configs" / "pd_tuned.yaml"

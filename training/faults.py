@@ -9,7 +9,7 @@
 Each case runs the controller against :class:`kcs_sim.simulator_core.SimulatorCore` with a
 :class:`kcs_sim.faults.FaultStage`: the same command path as the ROS simulator node with its
 ``fault_*`` parameters (lockstep), so a graph run with those parameters gives the same states.
-Without faults the loop equals ``kcs_guidance.runner.run_closed_loop`` (tests/test_faults.py).
+Without faults the loop equals ``kcs_guidance.runner.run_closed_loop`` (tests/unit/test_faults.py).
 Faults: latency 0, 1, 3 steps (0.3 L/U = 5.6 s each) and 10 % dropped commands (seeds
 ``--seeds``, mean over them). A miss is held for at most ``--hold-limit-steps`` steps, then the
 rudder goes amidships. Metrics: kcs_guidance.metrics (cross-track error to the polyline).

@@ -5,7 +5,7 @@ In process (``kcs_guidance.runner.run_closed_loop`` with ``sea=``; the sea repla
 scenario's wind; at slow revolutions the ship starts at their steady speed). Metrics of
 ``kcs_guidance.metrics`` over ground: RMS and maximum cross-track error [L], mean |rudder|
 [deg], RMS rudder rate [deg/s], completion. The test paths are aggregated as
-``training.validation.run_paths`` does (mean RMS, max of max, completed count).
+``training.evaluation.validation.run_paths`` does (mean RMS, max of max, completed count).
 
 Used by ``python -m training.evaluate`` (its ``sea_states`` section and the PNG).
 """

@@ -60,7 +60,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
-from kcs_sim.config_io import ConfigError, read_yaml_file, validate
+from kcs_common.config_io import ConfigError, read_yaml_file, validate
 from training.config import config_from_dict, load_config
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -119,7 +119,7 @@ def _file_model():
 
 
 def _read(path: Path):
-    """The checked sweep file (``kcs_sim.config_io``: size limit, no key twice, pydantic)."""
+    """The checked sweep file (``kcs_common.config_io``: size limit, no key twice, pydantic)."""
     spec = validate(_file_model(), read_yaml_file(path, MAX_SWEEP_FILE_BYTES), str(path))
     if len(set(spec.seeds)) != len(spec.seeds):
         raise ConfigError(str(path), "seeds", f"repeated values {spec.seeds}")
@@ -240,7 +240,7 @@ def _loopback_env() -> None:
     Ray's multi-node support for this process tree (``ray_constants.ENABLE_RAY_CLUSTER``, the
     switch Ray uses on macOS and Windows), so the node address stays 127.0.0.1 and every
     service (GCS, raylet, workers, runtime-env agent) listens on 127.0.0.1 only
-    (tests/test_sweep.py checks the listening sockets: if a Ray release drops the switch, the
+    (tests/unit/test_sweep.py checks the listening sockets: if a Ray release drops the switch, the
     test fails rather than the sweep silently listening on the network).
 
     Ray raises the niceness of its workers, which run the trials, by 15 (``worker_niceness``,

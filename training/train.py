@@ -1,5 +1,5 @@
 """Train the path-following agent (paper section 4) in-process, no ROS graph: DDPG (the
-paper's), or TD3 / SAC with the config's ``algorithm: td3 | sac`` (training/algorithms.py).
+paper's), or TD3 / SAC with the config's ``algorithm: td3 | sac`` (training/learners/twin_critic.py).
 
     python -m training.train --config training/configs/ddpg_paper.yaml [--seed 1]
         [--run-dir training/runs/<name>_s<seed>] [--resume] [--total-steps N] [--no-progress]
@@ -40,13 +40,13 @@ import torch
 import yaml
 
 from training.config import ConfigError, TrainConfig, load_config
-from training.algorithms import make_learner
-from training.ddpg import NonFiniteLossError
-from training.stacked import numerics, stack_mismatches
-from training.env import BatchedShipEnv
+from training.learners.twin_critic import make_learner
+from training.learners.ddpg import NonFiniteLossError
+from training.learners.stacked import numerics, stack_mismatches
+from training.envs.paper_mdp import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
-from training.validation import is_better_snapshot, mdp_success_rate, run_paths, validation_paths
+from training.evaluation.validation import is_better_snapshot, mdp_success_rate, run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CSV_FIELDS = ("env_steps", "episodes", "return_mean100", "success_rate100", "missed_rate100",

@@ -45,7 +45,7 @@ import yaml
 from training.config import load_config
 from kcs_drl_agent.controller import DDPGController
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
-from training.validation import run_paths, validation_paths
+from training.evaluation.validation import run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FRONTIER = REPO_ROOT / "training" / "configs" / "pd_frontier.yaml"

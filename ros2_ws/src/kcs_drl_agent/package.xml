@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>kcs_interfaces</exec_depend>
+  <exec_depend>kcs_common</exec_depend>
   <exec_depend>kcs_sim</exec_depend>
   <exec_depend>kcs_guidance</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -24,8 +24,6 @@ setup(
             'path = kcs_guidance.path_node:main',
             'ilos = kcs_guidance.ilos_node:main',
             'pd_controller = kcs_guidance.pd_node:main',
-            'run_scenario = kcs_sim.moved:run_scenario',
-            'compare = kcs_sim.moved:compare',
         ],
     },
 )

@@ -13,6 +13,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>kcs_interfaces</exec_depend>
+  <exec_depend>kcs_common</exec_depend>
   <exec_depend>kcs_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

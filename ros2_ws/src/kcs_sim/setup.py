@@ -24,8 +24,6 @@ setup(
             'disturbance = kcs_sim.disturbance_node:main',
             'maneuvers = kcs_sim.maneuvers:main',
             'bench = kcs_sim.bench:main',
-            'recorder = kcs_sim.moved:recorder',
-            'replay = kcs_sim.moved:replay',
         ],
     },
 )

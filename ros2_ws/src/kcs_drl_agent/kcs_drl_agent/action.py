@@ -9,7 +9,7 @@ ILOS integral and waypoint manager) on the same state; a zero correction gives P
 command exactly.
 
 The policy JSON stores the options under ``action`` (:meth:`ActionSpec.to_dict`); the training
-environment (training/env.py) and :class:`kcs_drl_agent.controller.DDPGController` both map the
+environment (training/envs/paper_mdp.py) and :class:`kcs_drl_agent.controller.DDPGController` both map the
 actor's output through :meth:`ActionSpec.rudder_rad`.
 """
 

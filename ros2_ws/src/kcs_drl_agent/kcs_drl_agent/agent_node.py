@@ -22,9 +22,9 @@ from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.path_messages import receive_path
 from kcs_guidance.waypoints import WaypointManager
 from kcs_sim import constants as c
-from kcs_sim import messages as m
+from kcs_common import messages as m
 from kcs_sim.model import X, Y
-from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
+from kcs_common.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
                                 run_node)
 

@@ -31,8 +31,8 @@ from kcs_drl_agent.observation import CALM, Disturbance, ObservationSpec, observ
 from kcs_drl_agent.policy import Actor, PolicyLoadError, load_policy
 from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, PathErrors, WaypointManager
 from kcs_sim.model import STATE_SIZE
-from kcs_sim.share import share_file
-from kcs_sim.state import check_state_nd
+from kcs_common.share import share_file
+from kcs_common.state import check_state_nd
 
 DEFAULT_POLICY_NAME = "ddpg_paper"
 #: switching radius used when a policy's metadata does not give one [L]
@@ -44,7 +44,7 @@ def default_policy_path() -> Path:
     """The shipped policy's metadata file.
 
     Order: ``$KCS_DDPG_POLICY``; the source tree ``kcs_drl_agent/models/``; an installed
-    ``share/kcs_drl_agent/models/`` (the ament index, ``kcs_sim.share``).
+    ``share/kcs_drl_agent/models/`` (the ament index, ``kcs_common.share``).
     """
     env = os.environ.get("KCS_DDPG_POLICY")
     if env:

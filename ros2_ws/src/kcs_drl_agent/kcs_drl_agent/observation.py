@@ -25,7 +25,7 @@ appended after the four above in the order of ``EXTRA_NAMES`` when named in
 The disturbance comes from a :class:`Disturbance` (wind and current as kcs_sim.model.step_nd
 takes them); none given = calm water, no current.
 
-The environment (training/env.py, single and batched) and the controller
+The environment (training/envs/paper_mdp.py, single and batched) and the controller
 (kcs_drl_agent/controller.py, used by the ROS agent node) both call :func:`build_observation`;
 the geometry comes from kcs_guidance's WaypointManager (one implementation).
 """
@@ -40,9 +40,9 @@ import numpy as np
 
 from kcs_guidance.waypoints import (BatchedWaypointManager, PathErrors, WaypointManager,
                                     course_over_ground_rad)
-from kcs_sim.angles import ssa
+from kcs_common.angles import ssa
 from kcs_sim.model import DELTA, PSI, R, STATE_SIZE, U, V, X, Y
-from kcs_sim.state import check_state_nd
+from kcs_common.state import check_state_nd
 
 OBSERVATION_NAMES: tuple[str, ...] = (
     "cross_track_error_L", "course_error_rad", "distance_to_waypoint_L", "yaw_rate_nd")

@@ -27,7 +27,7 @@ from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIU
                                     PathErrors, WaypointManager, course_over_ground_rad)
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, R, U, V, X, Y
-from kcs_sim.state import check_state_nd
+from kcs_common.state import check_state_nd
 
 CONTROL_PERIOD_ND = 0.3   #: paper decision interval (non-dimensional time, about 5.6 s)
 

@@ -24,7 +24,7 @@ Ki = 0.025 per L).
 
 import math
 
-from kcs_sim.angles import ssa
+from kcs_common.angles import ssa
 
 LOOKAHEAD_L = 2.0                         #: paper Sec. 6.1
 KAPPA = 0.05                              #: paper Sec. 6.1 ("integral gain k")

@@ -23,8 +23,8 @@ from kcs_guidance.controllers import CONTROL_PERIOD_ND, ILOSGuidance, PDILOSConf
 from kcs_guidance.path_messages import receive_path
 from kcs_guidance.pd import command_at_limit
 from kcs_sim import constants as c
-from kcs_sim import messages as m
-from kcs_sim.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
+from kcs_common import messages as m
+from kcs_common.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
                                 StartupError, ThrottledWarnings, declare_parameters,
                                 enable_runtime_changes, run_node)
 

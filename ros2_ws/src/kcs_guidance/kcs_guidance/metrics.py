@@ -24,7 +24,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from kcs_guidance.paths import polyline_L
-from kcs_sim.angles import ssa
+from kcs_common.angles import ssa
 from kcs_sim.constants import L_M
 
 #: Default reach tolerance of the metrics [L]: the paper's success region (Sec. 4.4).

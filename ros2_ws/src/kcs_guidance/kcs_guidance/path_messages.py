@@ -13,8 +13,8 @@ from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
 
-from kcs_sim import messages as m
-from kcs_sim.config_io import quote
+from kcs_common import messages as m
+from kcs_common.config_io import quote
 
 
 def receive_path(msg: Any, make: Callable[[np.ndarray, np.ndarray], Any],

@@ -26,8 +26,8 @@ from rclpy.node import Node
 
 from kcs_guidance.paths import Scenario, ScenarioError, load_scenario
 from kcs_sim import constants as c
-from kcs_sim import messages as m
-from kcs_sim.node_utils import QOS_LATCHED, ParamSpec, StartupError, declare_parameters, run_node
+from kcs_common import messages as m
+from kcs_common.node_utils import QOS_LATCHED, ParamSpec, StartupError, declare_parameters, run_node
 
 
 PARAMS = [

@@ -36,10 +36,10 @@ from typing import Annotated, Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
-from kcs_sim.angles import ssa
-from kcs_sim.config_io import ConfigError, quote, read_yaml_file, validate
+from kcs_common.angles import ssa
+from kcs_common.config_io import ConfigError, quote, read_yaml_file, validate
 from kcs_sim.sea import SeaState, SeaStateError, parse_sea_state, sea_state
-from kcs_sim.share import share_file
+from kcs_common.share import share_file
 
 QUADRANT_DISTANCE_L = 10.0       #: paper Sec. 5.1: waypoints at (+-10 L, +-10 L)
 ELLIPSE_SEMI_AXIS_NORTH_L = 14.0  #: paper Sec. 5.2, semi-major axis (along x, north)

@@ -12,7 +12,7 @@ and psi = -179 deg is a -2 deg error, not +358 deg.
 
 import math
 
-from kcs_sim.angles import ssa
+from kcs_common.angles import ssa
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 
 KP = 2.5    #: paper Sec. 6.1 [rad rudder / rad heading error]

@@ -15,8 +15,8 @@ from rclpy.node import Node
 
 from kcs_guidance.pd import KD, KP, PDHeadingController
 from kcs_sim import constants as c
-from kcs_sim import messages as m
-from kcs_sim.node_utils import (QOS_HISTORY, QOS_STREAM, ParamSpec, StartupError,
+from kcs_common import messages as m
+from kcs_common.node_utils import (QOS_HISTORY, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 validate_runtime_change)
 

@@ -29,7 +29,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from kcs_guidance.paths import MIN_SEGMENT_L, PathError, validate_waypoints
-from kcs_sim.angles import ssa
+from kcs_common.angles import ssa
 
 #: Default circle of acceptance for intermediate waypoints [L]: one lookahead distance (2 L).
 DEFAULT_SWITCH_RADIUS_L = 2.0

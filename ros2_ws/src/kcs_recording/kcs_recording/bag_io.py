@@ -27,9 +27,9 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from kcs_sim import messages as m
-from kcs_sim.config_io import quote
-from kcs_sim.share import share_file
+from kcs_common import messages as m
+from kcs_common.config_io import quote
+from kcs_common.share import share_file
 
 #: The project's interface package: its messages are always registered.
 PROJECT_PACKAGES = ('kcs_interfaces',)
@@ -240,7 +240,7 @@ def _metadata(path: Path) -> dict:
 
 def type_mismatches(info: 'BagInfo') -> List[str]:
     """'topic: recorded as X, the project publishes Y' for every project topic
-    (kcs_sim.messages.TOPIC_TYPES) recorded with another type than the project's."""
+    (kcs_common.messages.TOPIC_TYPES) recorded with another type than the project's."""
     return [f'{topic}: recorded as {quote(msgtype, 80)}, the project publishes '
             f'{m.TOPIC_TYPES[topic]}'
             for topic, msgtype in sorted(info.topic_types.items())

@@ -10,7 +10,7 @@ arrive, with rosbags' MCAP writer; the kcs_interfaces definitions are registered
 typestore so that the MCAP holds their schemas. QoS follows the publishers: the latched
 /kcs/path is taken TRANSIENT_LOCAL, the streams RELIABLE with a deep history (1000) so that a
 lockstep run at hundreds of messages per second loses nothing (the QoS profiles are
-kcs_sim.node_utils', one definition).
+kcs_common.node_utils', one definition).
 
 Bag timestamps (`timestamps:=sim`, the default): the simulation time a message belongs to: its
 own stamp (header, Clock) when that is simulation time, else the latest simulation time known
@@ -53,8 +53,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from kcs_recording import bag_io
-from kcs_sim import messages as m
-from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
+from kcs_common import messages as m
+from kcs_common.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 declare_parameters, qos_like, run_node)
 
 #: Topics of the project with their types: subscribed at start (no discovery delay).
@@ -70,7 +70,7 @@ KNOWN_TOPICS = {
     m.TOPIC_GUIDANCE: 'kcs_interfaces/msg/GuidanceStatus',
 }
 LATCHED_TOPICS = (m.TOPIC_PATH, m.TOPIC_SEA_STATE)
-#: Published TRANSIENT_LOCAL with a deep history (kcs_sim.node_utils.QOS_HISTORY): subscribed
+#: Published TRANSIENT_LOCAL with a deep history (kcs_common.node_utils.QOS_HISTORY): subscribed
 #: the same way, so that a recorder matched a moment late still gets the whole run. (DDS
 #: matches a writer and a reader separately: a volatile reader may drop what the writer sent
 #: between the two, so waiting for the writer's subscriber count is not enough.)
@@ -198,7 +198,7 @@ class RecorderNode(Node):
 
     @staticmethod
     def _default_qos(topic: str) -> QoSProfile:
-        """The graph's own QoS of a project topic (kcs_sim.node_utils), deep for a reader."""
+        """The graph's own QoS of a project topic (kcs_common.node_utils), deep for a reader."""
         if topic in HISTORY_TOPICS:
             return QOS_HISTORY
         if topic in LATCHED_TOPICS:

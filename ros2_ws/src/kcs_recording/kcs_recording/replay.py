@@ -28,9 +28,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from kcs_recording import bag_io
-from kcs_sim import messages as m
+from kcs_common import messages as m
 from kcs_recording.playback import PlaybackClock
-from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
+from kcs_common.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 declare_parameters, enable_runtime_changes, node_running, qos_like,
                                 run_node)
 from kcs_recording.recorder import HISTORY_TOPICS, LATCHED_DEPTH, LATCHED_TOPICS, msg_class
@@ -100,7 +100,7 @@ class ReplayNode(Node):
             f'{", looping" if p["loop"] else ""}')
 
     def _qos(self, topic: str) -> QoSProfile:
-        """As the live graph publishes the topic (kcs_sim.node_utils), or as recorded."""
+        """As the live graph publishes the topic (kcs_common.node_utils), or as recorded."""
         if topic in HISTORY_TOPICS:
             return QOS_HISTORY
         offered = self._offered_durabilities(topic)

@@ -12,8 +12,9 @@ non-dimensional in that system.
 
 import math
 
+from kcs_common.units import FROUDE, G_MPS2, L_M, TIME_SCALE_S, U_DES_MPS  # noqa: F401
+
 # --- Principal particulars (full scale) ---------------------------------------------------
-L_M = 230.0                      #: length between perpendiculars [m]
 B_M = 32.2                       #: breadth [m]
 DRAFT_M = 10.8                   #: design draft d [m]
 CB = 0.651                       #: block coefficient [-]
@@ -21,13 +22,9 @@ XG_M = -3.404                    #: LCG from midship, forward positive [m]
 KZZ_L = 0.25                     #: yaw radius of gyration / L [-]
 RHO_WATER_KGPM3 = 1025.0         #: sea-water density [kg/m^3]
 RHO_AIR_KGPM3 = 1.225            #: air density [kg/m^3]
-G_MPS2 = 9.80665                 #: gravity [m/s^2]
-FROUDE = 0.26                    #: design Froude number [-]
 DISPLACEMENT_M3 = CB * L_M * B_M * DRAFT_M   #: displacement volume [m^3]
 
 # --- Prime-II scales ------------------------------------------------------------------------
-U_DES_MPS = FROUDE * math.sqrt(G_MPS2 * L_M)  #: design speed U_des (about 12.35 m/s, 24 kn)
-TIME_SCALE_S = L_M / U_DES_MPS                #: L / U_des (about 18.62 s)
 
 _HALF_L2_D = 0.5 * L_M ** 2 * DRAFT_M         # mass scale / rho  [m^3]
 _HALF_L4_D = 0.5 * L_M ** 4 * DRAFT_M         # inertia scale / rho [m^5]

@@ -21,9 +21,10 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from kcs_sim import constants as c
-from kcs_sim import messages as m
-from kcs_sim.angles import wind_from_to_rad
-from kcs_sim.node_utils import (QOS_LATCHED, ParamSpec, StartupError, declare_parameters,
+from kcs_common import messages as m
+from kcs_sim import sea_messages
+from kcs_common.angles import wind_from_to_rad
+from kcs_common.node_utils import (QOS_LATCHED, ParamSpec, StartupError, declare_parameters,
                                 run_node, validate_runtime_change)
 from kcs_sim.sea import WIND_LOAD_MODELS, SeaSampler, SeaStateError, sea_from_parameters
 from kcs_sim.wind import GUST_MODELS
@@ -87,7 +88,7 @@ class DisturbanceNode(Node):
         return self._last_t
 
     def _publish_sea(self) -> None:
-        self.pub_sea.publish(m.sea_state_msg(self.sea, self.get_clock().now().nanoseconds
+        self.pub_sea.publish(sea_messages.sea_state_msg(self.sea, self.get_clock().now().nanoseconds
                                              * 1e-9))
 
     def _publish_samples(self) -> None:
@@ -100,7 +101,7 @@ class DisturbanceNode(Node):
         wind.speed_mps = float(inp['wind_speed_nd'] * c.U_DES_MPS)
         wind.from_direction_rad = float(wind_from_to_rad(inp['wind_to_rad']))  # to -> from
         self.pub_wind.publish(wind)
-        self.pub_current.publish(m.current_msg(inp['current_speed_nd'] * c.U_DES_MPS,
+        self.pub_current.publish(sea_messages.current_msg(inp['current_speed_nd'] * c.U_DES_MPS,
                                                inp['current_to_rad'], stamp_s))
 
     def _validate(self, params) -> SetParametersResult:

@@ -9,7 +9,7 @@ forward, y starboard. A positive rudder angle turns the ship to starboard (r > 0
 State, shape (7,) or (N, 7): ``[u_nd, v_nd, r_nd, x_L, y_L, psi_rad, delta_rad]``
 (speeds in U_des, yaw rate in U_des / L, positions in ship lengths, heading and rudder angle in
 rad). Time is non-dimensional (unit L / U_des, about 18.6 s). The heading is integrated as is,
-never wrapped: wrap it with :func:`kcs_sim.angles.ssa` where an angle in [-pi, pi) is needed.
+never wrapped: wrap it with :func:`kcs_common.angles.ssa` where an angle in [-pi, pi) is needed.
 
 **Ocean current** (Fossen 2021, Ch. 10.3, relative-velocity form): ``u_nd, v_nd`` are the
 velocity THROUGH THE WATER; hull, propeller and rudder forces use it, and the kinematics add
@@ -39,15 +39,13 @@ import numpy as np
 from numba import njit, prange
 
 from kcs_sim import constants as c
-from kcs_sim.angles import wind_from_to_rad  # noqa: F401  (re-exported: the one conversion)
+from kcs_common.angles import wind_from_to_rad  # noqa: F401  (re-exported: the one conversion)
+from kcs_common.state import (DELTA, PSI, R, STATE_NAMES, STATE_SI_NAMES,  # noqa: F401
+                              STATE_SIZE, U, V, X, Y)
 
 ArrayOrFloat = Union[float, np.ndarray]
 OptArray = Union[None, float, np.ndarray]   #: None: the default (no current, design revolutions)
 
-U, V, R, X, Y, PSI, DELTA = range(7)
-STATE_SIZE = 7
-STATE_NAMES = ("u_nd", "v_nd", "r_nd", "x_L", "y_L", "psi_rad", "delta_rad")
-STATE_SI_NAMES = ("u_mps", "v_mps", "r_radps", "x_m", "y_m", "psi_rad", "delta_rad")
 
 U_MIN_ND = 0.05           #: below this surge speed the MMG model is outside its domain
 #: Batches of at least this many ships are stepped on all cores (numba prange; the same

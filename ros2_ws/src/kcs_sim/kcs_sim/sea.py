@@ -26,8 +26,8 @@ from typing import Any, Dict, Literal, Mapping, Optional, Union
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from kcs_sim import constants as c
-from kcs_sim.angles import wind_from_to_rad
-from kcs_sim.config_io import ConfigError, read_yaml_file, validate
+from kcs_common.angles import wind_from_to_rad
+from kcs_common.config_io import ConfigError, read_yaml_file, validate
 from kcs_sim.model import PROP_RPS_MIN, steady_surge_nd
 from kcs_sim.wind import GUST_MODELS, WindModel
 

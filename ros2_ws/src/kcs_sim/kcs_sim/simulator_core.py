@@ -26,7 +26,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from kcs_sim import constants as c
-from kcs_sim.angles import sat
+from kcs_common.angles import sat
 from kcs_sim.faults import FaultStage
 from kcs_sim.model import ModelDomainError, initial_state, step_nd, wind_from_to_rad
 from kcs_sim.sea import SeaSampler, SeaState

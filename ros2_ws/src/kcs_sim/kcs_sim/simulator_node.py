@@ -48,9 +48,10 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from kcs_sim import constants as c
-from kcs_sim import messages as m
+from kcs_common import messages as m
+from kcs_sim import sea_messages
 from kcs_sim.model import ModelDomainError, initial_state
-from kcs_sim.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
+from kcs_common.node_utils import (QOS_HISTORY, QOS_LATCHED, QOS_STREAM, ParamSpec, StartupError,
                                 ThrottledWarnings, declare_parameters, run_node,
                                 topic_name_problem, validate_runtime_change)
 from kcs_sim.sea import SeaStateError
@@ -500,7 +501,7 @@ class SimulatorNode(Node):
 
     def _on_sea_state(self, msg: SeaState) -> None:
         try:
-            sea = m.sea_state_from_msg(msg)
+            sea = sea_messages.sea_state_from_msg(msg)
         except SeaStateError as exc:
             self._warn_throttled('sea', f'rejected sea state: {exc}')
             return

@@ -33,7 +33,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from kcs_sim.angles import ssa, wind_from_to_rad
+from kcs_common.angles import ssa, wind_from_to_rad
 from kcs_sim.constants import U_DES_MPS
 
 GUST_MODELS = ("none", "gauss_markov", "spectrum")

@@ -16,8 +16,8 @@ from typing import Optional
 from kcs_interfaces.msg import Wind
 from rclpy.node import Node
 
-from kcs_sim import messages as m
-from kcs_sim.node_utils import (QOS_LATCHED, ParamSpec, StartupError, declare_parameters,
+from kcs_common import messages as m
+from kcs_common.node_utils import (QOS_LATCHED, ParamSpec, StartupError, declare_parameters,
                                 enable_runtime_changes, run_node)
 from kcs_sim.wind import GUST_MODELS, wind_model_from_parameters
 
