@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -28,6 +29,9 @@ sys.path.insert(1, str(ROOT))
 # node process it starts) so that parallel runs do not hear each other. Set before any rclpy use.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
+# A measuring command run by a test writes its figures to a folder of this session, never
+# over the generated results in docs/results (kcs_common.results).
+os.environ['KCS_RESULTS_DIR'] = tempfile.mkdtemp(prefix='kcs_results_')
 
 import roskit  # noqa: E402
 from kcs_experiments.processes import dds_environment  # noqa: E402

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import subprocess
 import sys
 import time
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from kcs_common.results import publish
 
 CASES = [('quadrant_1', 'pd'), ('quadrant_2', 'ddpg'), ('quadrant_3', 'pd'),
          ('quadrant_4', 'ddpg')]
@@ -82,6 +84,8 @@ def main(argv=None) -> int:
     (args.out / 'soak.json').write_text(json.dumps({'summary': summary, 'runs': results},
                                                    indent=1))
     print('SUMMARY', json.dumps(summary), flush=True)
+    args_typed = sys.argv[1:] if argv is None else argv
+    publish('soak', summary, shlex.join(['python3', 'tools/soak.py', *args_typed]))
     return 0 if stalls == 0 and lost == 0 and lost_ticks == 0 and broken == 0 else 1
 
 

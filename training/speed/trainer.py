@@ -63,6 +63,7 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 
+from kcs_common.results import command_line, publish
 from training.config import ConfigError, TrainConfig, load_config
 from training.envs.paper_mdp import ShipWaypointEnv
 from training.learners.stacked import TANH_KERNELS, numerics
@@ -267,6 +268,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     else:
         for k, v in out.items():
             print(f"{k:>24}: {v}")
+    publish("trainer_bench", out, command_line("training.speed.trainer", argv))
     return 0
 
 

@@ -19,6 +19,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import List, Optional
 
+from kcs_common.results import command_line, publish
+
 # Run folders go under the project root (env.sh sets KCS_ROOT), else the working directory.
 ROOT = Path(os.environ.get('KCS_ROOT') or os.getcwd())
 CASES = [('ellipse', 'calm'), ('ellipse', 'wind'), ('eight', 'calm'), ('eight', 'wind')]
@@ -107,6 +109,18 @@ def cross_check(summary: dict, policy: Optional[str] = None) -> float:
     return worst
 
 
+def demo_figures(summary: dict, worst_diff_L: float, failures: List[str],
+                 policy: Optional[str], wall_s: float) -> dict:
+    """The demo's generated result: each lockstep case's error and rudder from the recordings,
+    the largest recorded-vs-in-process difference [L], the runs not completed, the wall time."""
+    keys = ('path', 'wind', 'controller', 'rms_cte_L', 'max_cte_L', 'mean_abs_rudder_deg',
+            'rudder_rate_rms_deg_s', 'completed')
+    cases = [{k: case.get(k) for k in keys} for case in summary['cases']
+             if case['controller'] in CONTROLLERS]
+    return {'cases': cases, 'cross_check_max_diff_L': worst_diff_L, 'not_completed': failures,
+            'policy': policy or 'ddpg_paper (shipped default)', 'wall_s': round(wall_s, 1)}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', default=None, help='run folder (default runs/demo_<time>)')
@@ -130,8 +144,11 @@ def main(argv=None) -> int:
     if rc:
         print('[demo] comparison failed', file=sys.stderr)
         return rc
-    worst = cross_check(json.loads((report / 'summary.json').read_text()), args.policy)
+    summary = json.loads((report / 'summary.json').read_text())
+    worst = cross_check(summary, args.policy)
     _say(f'[demo] report: {report / "report.md"}; total {time.monotonic() - t0:.0f} s')
+    publish('demo', demo_figures(summary, worst, failures, args.policy, time.monotonic() - t0),
+            command_line('kcs_experiments.demo', argv))
     if failures:
         print(f'[demo] runs not completed: {failures}', file=sys.stderr)
         return 1

@@ -31,6 +31,7 @@ import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from kcs_common.results import command_line, publish
 from kcs_sim.model import PARALLEL_MIN_SHIPS, derivative_nd, initial_state, step_nd
 
 DT_ND = 0.3
@@ -198,6 +199,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         parser.error("--budget-s must be > 0")
     res = run(args.budget_s)
     print(json.dumps(res) if args.json else _table(res))
+    publish("sim_bench", res, command_line("kcs_sim.bench", argv))
     return 0
 
 

@@ -34,6 +34,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from kcs_common.results import command_line, publish
 from kcs_sim.constants import TIME_SCALE_S
 from kcs_sim.model import PSI, R, X, Y, derivative_nd, initial_state, step_nd
 
@@ -388,7 +389,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.plot:
         for path in plot(turns, zigs, args.plot):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
-    return 0 if all(ok for *_, ok in criteria(summary)) else 1
+    checks = [dict(criterion=name, value=value, limit=limit, passed=ok)
+              for name, value, limit, ok in criteria(summary)]
+    publish("maneuvers", dict(summary, imo_criteria=checks),
+            command_line("kcs_sim.maneuvers", argv))
+    return 0 if all(c["passed"] for c in checks) else 1
 
 
 if __name__ == "__main__":
