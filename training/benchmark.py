@@ -58,13 +58,9 @@ from kcs_common.results import command_line, publish
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
-from kcs_guidance.metrics import category_means
 from kcs_guidance.paths import Scenario, load_scenario
 from kcs_sim.sea import load_sea_states, sea_state
 from training.evaluation.headline import headline
-from training.evaluation import protocol_v2 as v2
-from training.evaluation.decision_cost import cost_table
-from training.evaluation.decision_cost import __doc__ as COST_HOW
 from training.evaluation.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
 from training.evaluation.validation import run_paths
 
@@ -196,11 +192,14 @@ def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
     """Suite means from ``run_paths`` plus the mean RMS error and |rudder| per kind."""
     row = {k: res[k] for k in SUMMARY_KEYS}
     row["n_paths"] = len(res["paths"])
-    row["n_completed_v2"] = int(sum(bool(r.get("completed_v2")) for r in res["paths"]))
-    by_kind = category_means(res["paths"], kinds, ("rms_cte_L", "mean_abs_rudder_deg"),
-                             ("completed", "completed_v2"))
-    for v in by_kind.values():
-        v["n_completed"], v["n_completed_v2"] = v.pop("completed"), v.pop("completed_v2")
+    by_kind: dict[str, dict[str, float]] = {}
+    for kind in dict.fromkeys(kinds):
+        rows = [r for r, k in zip(res["paths"], kinds) if k == kind]
+        by_kind[kind] = {"rms_cte_L": float(np.mean([r["rms_cte_L"] for r in rows])),
+                         "mean_abs_rudder_deg": float(np.mean([r["mean_abs_rudder_deg"]
+                                                               for r in rows])),
+                         "n_completed": int(sum(bool(r.get("completed")) for r in rows)),
+                         "n_paths": len(rows)}
     row["by_kind"] = by_kind
     return row
 
@@ -213,7 +212,7 @@ def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
     for cond in conditions:
         scen = [in_condition(sc, cond) for _, sc in suite]
         for e in entries:
-            res = run_paths(e.factory, scen, per_path=v2.path_fields)
+            res = run_paths(e.factory, scen)
             rows.append({"condition": cond["name"], "controller": e.label, "group": e.group,
                          "kind": e.kind, "seed": e.seed, **summarize(res, kinds)})
     return rows
