@@ -1,33 +1,42 @@
-"""The honest benchmark: every controller on the held-out path suite, calm and in wind.
+"""The honest benchmark: every controller on the held-out path suite, calm, in wind and seas.
 
     python -m training.benchmark [--out-dir docs/benchmark] [--frontier FILE]
-        [--learned NAME=POLICY.json[,POLICY.json...] ...] [--no-discover]
-        [--sea-states NAME... | none]
+        [--controllers NAME...] [--conditions NAME... | --sea-states NAME... | none | all]
+        [--learned NAME=POLICY.json[,POLICY.json...] ...] [--no-discover] [--cost-only]
+
+The rules are those of ``docs/benchmark/protocol.md`` (protocol v2, fixed before the new
+controllers were run); the run prints the commit of that file and writes it into the JSON
+(``uncommitted``, with a warning, when the file differs from HEAD).
 
 Suite: :mod:`training.evaluation.heldout` (sharp corners, U-turns, long gentle curves, random
 multi-waypoint paths, the paper's ellipse and eight; 24 paths from seeds disjoint from
-training, validation/selection and PD tuning). Conditions: calm, the scenario wind
-(``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's wind model) and the named sea states
-of ``kcs_sim/sea_states.yaml`` (Beaufort 4/6/8 Blendermann wind with gusts, currents of 0.5
-and 1.0 m/s, the slow propeller; ``--sea-states`` picks some, ``none`` skips them; ``calm``
-is the first condition already).
+training, validation/selection and PD tuning). Conditions (``--conditions``, default
+``headline``): calm, the scenario wind (``ellipse_wind.yaml``: 15 m/s from 090 deg, the paper's
+wind model) and the named sea states of ``kcs_sim/sea_states.yaml`` (the headline: Beaufort 6
+and 8 with and without a 1 m/s current, the slow propeller; ``all``: every sea state).
+``--sea-states`` (the older option): calm, the scenario wind and the named sea states.
 
-Controllers: ``pd`` (paper), ``pd_tuned`` (training/configs/pd_tuned.yaml), the PD-ILOS
-frontier (``--frontier``, written by ``python -m training.tune_pd --frontier-budgets-deg``:
-tuned on the validation paths at several rudder budgets), ``ddpg`` (the shipped policy), and
-learned groups of several seeds: by default every ``training/runs/<name>_s<k>/
-policy_best.json``, grouped by ``<name>``; ``--learned`` adds groups.
+Controllers (``--controllers``, by name, :data:`CONTROLLERS`): ``pd`` (paper), ``pd_tuned``
+(training/configs/pd_tuned.yaml), any controller of ``training.evaluate.make_factories``
+(``pd_wheelover``, ``nmpc``), the PD-ILOS frontier (``pd_frontier``, ``--frontier``, written by
+``python -m training.tune_pd --frontier-budgets-deg``), ``ddpg`` (the shipped policy), and
+learned groups of several seeds (``learned``: every group :func:`discover_runs` finds, by
+``<name>_s<k>``, and those of ``--learned``; or one group by name).
 
-Per controller and condition: mean over the suite's paths of the RMS cross-track error [L],
-of the mean |rudder| [deg] and of the RMS rudder rate [deg/s], the paths completed, and the
-mean RMS error per kind; per learned group the mean, standard deviation (ddof 0), min and max
-over its seeds. Writes ``benchmark.json``, ``benchmark.md``, ``pareto.png`` (RMS error
-against mean |rudder|, the PD frontier as a line; calm and wind) and ``sea_states.png`` (error
-and rudder of each controller across the sea states) to ``--out-dir`` and prints the tables
-and the moonshot verdict: a learned group whose every seed (3 or more) has a lower mean RMS error
-than ``pd_tuned`` at no more mean |rudder| and completes at least as many paths, in every
-condition; and, per seed, whether any PD-ILOS point (paper, tuned, frontier) dominates it.
-``ddpg`` (the shipped policy) is one of the ``ddpg_paper`` seeds (s0's selected snapshot).
+Protocol v2 (:mod:`training.evaluation.protocol_v2`): per condition and category the mean RMS
+cross-track error [L] and mean |rudder| [deg], the geometric mean over the categories of the
+RMS ratio to ``pd_tuned``, completion v2 (feasible-turn pass distances) beside the 0.5 L
+count, the cost of one decision [us] (:mod:`training.evaluation.decision_cost`), the moonshot
+and the NMPC target with their margins. Protocol v1, unchanged, after it: per controller and
+condition the suite means of the RMS cross-track error [L], of the mean |rudder| [deg] and of
+the RMS rudder rate [deg/s], the paths completed (0.5 L), the mean RMS error per kind; per
+learned group mean, standard deviation (ddof 0), min and max over its seeds; its verdict: a
+learned group whose every seed (3 or more) has a lower mean RMS error than ``pd_tuned`` at no
+more mean |rudder| and completes at least as many paths, in every condition; and, per seed,
+whether any PD-ILOS point (paper, tuned, frontier) dominates it. Writes ``benchmark.json``,
+``benchmark.md``, ``pareto.png`` (RMS error against mean |rudder|, the PD frontier as a line;
+calm and wind) and ``sea_states.png`` to ``--out-dir``. ``ddpg`` (the shipped policy) is one of
+the ``ddpg_paper`` seeds (s0's selected snapshot).
 """
 
 from __future__ import annotations
@@ -58,9 +67,13 @@ from kcs_common.results import command_line, publish
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
+from kcs_guidance.metrics import category_means
 from kcs_guidance.paths import Scenario, load_scenario
 from kcs_sim.sea import load_sea_states, sea_state
 from training.evaluation.headline import headline
+from training.evaluation import protocol_v2 as v2
+from training.evaluation.decision_cost import HOW as COST_HOW
+from training.evaluation.decision_cost import cost_table
 from training.evaluation.heldout import HELDOUT_SEEDS, KINDS, check_heldout, heldout_suite
 from training.evaluation.validation import run_paths
 
@@ -85,6 +98,27 @@ def _scenario_wind() -> dict[str, Any]:
 CONDITIONS: tuple[Callable[[], dict[str, Any]], ...] = (
     lambda: {"name": "calm", "wind_speed_mps": 0.0, "wind_from_deg": 0.0, "source": "calm"},
     _scenario_wind)
+
+
+def headline_condition_names() -> list[str]:
+    """The protocol's conditions: calm, the scenario wind, ``protocol_v2.HEADLINE_SEA_STATES``."""
+    return [f()["name"] for f in CONDITIONS] + list(v2.HEADLINE_SEA_STATES)
+
+
+def conditions_from(names: Sequence[str]) -> list[dict[str, Any]]:
+    """``--conditions``: ``calm``, ``wind`` (the scenario wind), sea-state names, ``headline``
+    (the protocol's set) or ``all`` (calm, wind, every sea state), in order, each once;
+    an unknown name raises ValueError listing the known ones."""
+    base = {"calm": CONDITIONS[0], "wind": CONDITIONS[1]}
+    seas = [n for n in load_sea_states() if n != "calm"]
+    expand = {"headline": ["calm", "wind", *v2.HEADLINE_SEA_STATES],
+              "all": ["calm", "wind", *seas]}
+    wanted = list(dict.fromkeys(n for name in names for n in expand.get(name, [name])))
+    unknown = [n for n in wanted if n not in base and n not in seas]
+    if unknown:
+        raise ValueError(f"--conditions: unknown {unknown}; known: headline, all, calm, wind, "
+                         + ", ".join(seas))
+    return [base[n]() if n in base else sea_conditions([n])[0] for n in wanted]
 
 
 def sea_conditions(names: Optional[Sequence[str]] = None) -> list[dict[str, Any]]:
@@ -165,26 +199,92 @@ def load_frontier(path: Path) -> list[dict[str, Any]]:
                          "training.tune_pd --frontier-budgets-deg 4.5 4.75 5.5 6 8") from exc
 
 
-def build_entries(frontier_file: Optional[Path], learned: dict[str, list[str]],
-                  discover: bool) -> list[Entry]:
-    """pd, pd_tuned, the frontier, the shipped ddpg and the learned groups."""
+def _frontier_entries(frontier_file: Optional[Path]) -> list[Entry]:
+    if frontier_file is None:
+        return []
+    return [_pd_entry(f"pd_frontier_b{p['budget_deg']:g}", "pd_frontier", "pd_frontier",
+                      p["config"], f"{frontier_file} trial {p['trial']}")
+            for p in load_frontier(frontier_file)]
+
+
+def _pd_tuned_entries(_frontier: Optional[Path]) -> list[Entry]:
     from training.evaluate import load_pd_tuned
-    out = [_pd_entry("pd", "pd", "pd", PDILOSConfig(), "PDILOSConfig() (paper)"),
-           _pd_entry("pd_tuned", "pd_tuned", "pd",
-                     load_pd_tuned(DEFAULT_PD_TUNED), str(DEFAULT_PD_TUNED))]
-    if frontier_file is not None:
-        for p in load_frontier(frontier_file):
-            label = f"pd_frontier_b{p['budget_deg']:g}"
-            out.append(_pd_entry(label, "pd_frontier", "pd_frontier", p["config"],
-                                 f"{frontier_file} trial {p['trial']}"))
-    out.append(policy_entry("ddpg", "ddpg", DDPGController.from_file().source))
+    return [_pd_entry("pd_tuned", "pd_tuned", "pd", load_pd_tuned(DEFAULT_PD_TUNED),
+                      str(DEFAULT_PD_TUNED))]
+
+
+#: The controller registry: name -> builder of its entries (given the frontier file). A name
+#: not here is looked up in ``training.evaluate.make_factories`` (see ``_evaluate_entry``), so a
+#: controller added there (``pd_wheelover``, ``nmpc``) is a benchmark controller too.
+CONTROLLERS: dict[str, Callable[[Optional[Path]], list[Entry]]] = {
+    "pd": lambda _f: [_pd_entry("pd", "pd", "pd", PDILOSConfig(), "PDILOSConfig() (paper)")],
+    "pd_tuned": _pd_tuned_entries,
+    "pd_frontier": _frontier_entries,
+    "ddpg": lambda _f: [policy_entry("ddpg", "ddpg", DDPGController.from_file().source)],
+}
+#: the default set, in table order; "learned" = every learned group (discovered, --learned)
+DEFAULT_CONTROLLERS = ("pd", "pd_tuned", "pd_wheelover", "nmpc", "pd_frontier", "ddpg",
+                       "learned")
+#: default members that may not exist yet: skipped with a note when nothing provides them
+OPTIONAL_CONTROLLERS = ("pd_wheelover", "nmpc")
+PD_KINDS = ("pd", "pd_frontier")
+
+
+def _evaluate_entry(name: str) -> Optional[Entry]:
+    """A controller of ``training.evaluate.make_factories`` by name (None if it has none);
+    kind ``pd`` for a PD-ILOS variant (``pd_*``), else ``classical``."""
+    from training.evaluate import make_factories
+    make = make_factories(None, None, [name]).get(name)
+    if make is None:
+        return None
+
+    def named():
+        c = make()
+        c.name = name
+        return c
+    return Entry(name, name, "pd" if name.startswith("pd") else "classical", named,
+                 source="training.evaluate.make_factories")
+
+
+def _group_entries(group: str, paths: Sequence[Path]) -> list[Entry]:
+    out = []
+    for i, p in enumerate(paths):
+        e = policy_entry(f"{group}#{i}", group, p)
+        e.label = f"{group}_s{e.seed}" if e.seed is not None else e.label
+        out.append(e)
+    return out
+
+
+def _entries_of(name: str, frontier_file: Optional[Path], groups: dict[str, list[Path]],
+                default: bool) -> list[Entry]:
+    if name in CONTROLLERS:
+        return CONTROLLERS[name](frontier_file)
+    if name == "learned":
+        return [e for g, paths in groups.items() for e in _group_entries(g, paths)]
+    if name in groups:
+        return _group_entries(name, groups[name])
+    e = _evaluate_entry(name)
+    if e is not None:
+        return [e]
+    if default and name in OPTIONAL_CONTROLLERS:
+        print(f"benchmark: no controller {name!r} yet (training.evaluate.make_factories has "
+              "none): left out", file=sys.stderr)
+        return []
+    raise ValueError(f"--controllers: unknown {name!r}; known: "
+                     f"{', '.join([*CONTROLLERS, *OPTIONAL_CONTROLLERS, 'learned', *groups])}")
+
+
+def build_entries(frontier_file: Optional[Path], learned: dict[str, list[str]],
+                  discover: bool, names: Optional[Sequence[str]] = None) -> list[Entry]:
+    """The entries of ``names`` (default :data:`DEFAULT_CONTROLLERS`), in that order: registry
+    names, ``learned`` (every group), a learned group's name, or a ``make_factories`` name;
+    an unknown name raises ValueError listing the known ones. A label appears once."""
     groups = discover_runs() if discover else {}
     groups.update({k: [Path(p) for p in v] for k, v in learned.items()})
-    for group, paths in groups.items():
-        for i, p in enumerate(paths):
-            e = policy_entry(f"{group}#{i}", group, p)
-            e.label = f"{group}_s{e.seed}" if e.seed is not None else e.label
-            out.append(e)
+    out: list[Entry] = []
+    for name in (DEFAULT_CONTROLLERS if names is None else names):
+        out += [e for e in _entries_of(name, frontier_file, groups, names is None)
+                if e.label not in {x.label for x in out}]
     return out
 
 
@@ -192,14 +292,11 @@ def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
     """Suite means from ``run_paths`` plus the mean RMS error and |rudder| per kind."""
     row = {k: res[k] for k in SUMMARY_KEYS}
     row["n_paths"] = len(res["paths"])
-    by_kind: dict[str, dict[str, float]] = {}
-    for kind in dict.fromkeys(kinds):
-        rows = [r for r, k in zip(res["paths"], kinds) if k == kind]
-        by_kind[kind] = {"rms_cte_L": float(np.mean([r["rms_cte_L"] for r in rows])),
-                         "mean_abs_rudder_deg": float(np.mean([r["mean_abs_rudder_deg"]
-                                                               for r in rows])),
-                         "n_completed": int(sum(bool(r.get("completed")) for r in rows)),
-                         "n_paths": len(rows)}
+    row["n_completed_v2"] = int(sum(bool(r.get("completed_v2")) for r in res["paths"]))
+    by_kind = category_means(res["paths"], kinds, ("rms_cte_L", "mean_abs_rudder_deg"),
+                             ("completed", "completed_v2"))
+    for v in by_kind.values():
+        v["n_completed"], v["n_completed_v2"] = v.pop("completed"), v.pop("completed_v2")
     row["by_kind"] = by_kind
     return row
 
@@ -212,7 +309,7 @@ def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
     for cond in conditions:
         scen = [in_condition(sc, cond) for _, sc in suite]
         for e in entries:
-            res = run_paths(e.factory, scen)
+            res = run_paths(e.factory, scen, per_path=v2.path_fields)
             rows.append({"condition": cond["name"], "controller": e.label, "group": e.group,
                          "kind": e.kind, "seed": e.seed, **summarize(res, kinds)})
     return rows
@@ -248,7 +345,7 @@ def dominated_by_pd(row: dict[str, Any], pd_rows: list[dict[str, Any]]) -> bool:
 def pd_frontier_points(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The non-dominated PD-ILOS rows of one condition, by increasing mean |rudder|."""
     out: list[dict[str, Any]] = []
-    for r in sorted((r for r in rows if r["kind"] != "learned"),
+    for r in sorted((r for r in rows if r["kind"] in PD_KINDS),
                     key=lambda r: (r["mean_abs_rudder_deg"], r["rms_cte_L"])):
         if not out or r["rms_cte_L"] < out[-1]["rms_cte_L"]:
             out.append(r)
@@ -270,7 +367,7 @@ def verdict(rows: list[dict[str, Any]], reference: str = "pd_tuned") -> dict[str
         per_cond = {}
         for cond in conds:
             ref = next(r for r in rows if r["condition"] == cond and r["controller"] == reference)
-            pds = [r for r in rows if r["condition"] == cond and r["kind"] != "learned"]
+            pds = [r for r in rows if r["condition"] == cond and r["kind"] in PD_KINDS]
             seeds = [r for r in rows if r["condition"] == cond and r["group"] == group]
             per_cond[cond] = {
                 "seeds_beating_reference": sum(beats(r, ref) for r in seeds),
@@ -311,21 +408,44 @@ def _fmt_stat(s: dict[str, float], fmt: str) -> str:
     return f"{fmt.format(s['mean'])} ± {fmt.format(s['std'])}"
 
 
+def _kinds(result: dict[str, Any]) -> list[str]:
+    """The suite's categories in the order of ``KINDS`` (all of them for the held-out suite)."""
+    present = {p["kind"] for p in result["suite"]}
+    return [k for k in KINDS if k in present]
+
+
 def markdown(result: dict[str, Any]) -> str:
+    """Protocol v2 (its commit, the headline per condition, the verdicts, the decision costs),
+    then the tables and the verdict of protocol v1, unchanged (:func:`markdown_v1`)."""
+    lines = []
+    if "v2" in result:
+        p = result["v2"]["protocol"]
+        lines += [f"Protocol v2: `{p['file']}` at commit {p['commit']}"
+                  + (f" (WARNING: {p['warning']})" if p.get("warning") else "") + "."]
+        lines += v2.headline_markdown(result, _kinds(result))
+        lines += ["", "v2 verdicts:", ""] + [f"- {s}" for s in v2.verdict_lines(result["v2"])]
+    if result.get("decision_cost"):
+        lines += v2.cost_markdown(result["decision_cost"])
+    lines += ["", "## Protocol v1 tables and verdict (unchanged)", ""]
+    return "\n".join(lines).lstrip("\n") + "\n" + markdown_v1(result)
+
+
+def markdown_v1(result: dict[str, Any]) -> str:
     """The benchmark tables (one per condition), the seed groups and the verdict."""
     lines = []
     for cond in (c for c in result["conditions"] if not c.get("sea_state")):
         c = cond["name"]
         lines += [f"\n### {c}\n", "| controller | seed | completed | rms cte [L] | mean abs "
                   "rudder [deg] | rudder rate rms [deg/s] | " +
-                  " | ".join(f"{k} rms [L]" for k in KINDS) + " |",
-                  "|---|---|---|---|---|---|" + "---|" * len(KINDS)]
+                  " | ".join(f"{k} rms [L]" for k in _kinds(result)) + " |",
+                  "|---|---|---|---|---|---|" + "---|" * len(_kinds(result))]
         for r in (r for r in result["rows"] if r["condition"] == c):
             lines.append(
                 f"| {r['controller']} | {'-' if r['seed'] is None else r['seed']} | "
                 f"{r['n_completed']}/{r['n_paths']} | {r['rms_cte_L']:.3f} | "
                 f"{r['mean_abs_rudder_deg']:.2f} | {r['rudder_rate_rms_deg_s']:.3f} | "
-                + " | ".join(f"{r['by_kind'][k]['rms_cte_L']:.3f}" for k in KINDS) + " |")
+                + " | ".join(f"{r['by_kind'][k]['rms_cte_L']:.3f}" for k in _kinds(result))
+                + " |")
         groups = [g for g in result["groups"] if g["condition"] == c]
         if groups:
             lines += ["", "| learned group | seeds | rms cte [L] mean ± std (min-max) | mean abs "
@@ -346,7 +466,7 @@ def _sea_points(result: dict[str, Any]) -> dict[str, dict[str, tuple]]:
     mean)}} for the PD-ILOS rows and the learned groups' seed statistics."""
     out: dict[str, dict[str, tuple]] = {}
     for r in result["rows"]:
-        if r["kind"] == "pd":
+        if r["kind"] in ("pd", "classical"):
             out.setdefault(r["controller"], {})[r["condition"]] = (
                 r["rms_cte_L"], 0.0, r["mean_abs_rudder_deg"], float(r["n_completed"]))
     for g in result["groups"]:
@@ -457,15 +577,26 @@ def sea_plot(result: dict[str, Any], path: Path) -> bool:
 
 
 def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None,
-              sea: Optional[list[dict[str, Any]]] = None) -> dict[str, Any]:
+              sea: Optional[list[dict[str, Any]]] = None,
+              conditions: Optional[list[dict[str, Any]]] = None,
+              cost_repeats: int = 3) -> dict[str, Any]:
     """The benchmark result dict (``benchmark.json``); ``sea``: the sea-state conditions
-    (:func:`sea_conditions`; default none)."""
+    (:func:`sea_conditions`; default none) after calm and the scenario wind, or
+    ``conditions`` (:func:`conditions_from`) instead of all three. Both protocols' tables and
+    verdicts, the decision costs and the commit of the protocol file."""
     torch.set_num_threads(1)
     suite = heldout_suite() if suite is None else suite
-    conditions = [f() for f in CONDITIONS] + list(sea or [])
+    if conditions is None:
+        conditions = [f() for f in CONDITIONS] + list(sea or [])
+    protocol = v2.protocol_commit()
     t0 = time.perf_counter()
     rows = run_suite(entries, conditions, suite)
-    return {"suite": [{"name": sc.name, "kind": k, "n_waypoints": len(sc.waypoints_L),
+    cost = {"how": COST_HOW, "controllers": cost_table({e.label: e.factory for e in entries},
+                                                       cost_repeats)}
+    v2_result = {"protocol": protocol, "required_conditions": headline_condition_names(),
+                 **v2.verdicts(rows, cost["controllers"], headline_condition_names())}
+    return {"protocol": protocol, "v2": v2_result, "decision_cost": cost,
+            "suite": [{"name": sc.name, "kind": k, "n_waypoints": len(sc.waypoints_L),
                        "length_L": round(sc.length_L, 3)} for k, sc in suite],
             "heldout_seeds": HELDOUT_SEEDS, "conditions": conditions,
             "sea_states": [c["name"] for c in conditions if c.get("sea_state")],
@@ -519,32 +650,73 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--learned", nargs="*", default=[],
                     help="extra learned groups NAME=POLICY.json[,POLICY.json...]")
     ap.add_argument("--no-discover", action="store_true",
-                    help="do not add the training/runs/<name>_s<k>/policy_best.json groups")
+                    help="do not add the models/groups/<name>_s<k>.json groups")
     ap.add_argument("--from-json", default=None, metavar="BENCHMARK.json",
                     help="only write the tables and plots again from a saved result")
     ap.add_argument("--sea-states", nargs="+", default=None,
-                    help="sea states of kcs_sim/sea_states.yaml (default every one but calm; "
-                         "none = calm and the scenario wind only)")
+                    help="calm, the scenario wind and these sea states of "
+                         "kcs_sim/sea_states.yaml (all = every one; none = calm and the "
+                         "scenario wind only); instead of --conditions")
+    ap.add_argument("--conditions", nargs="+", default=None,
+                    help="conditions to run: calm, wind, sea-state names, headline (the "
+                         "protocol's: the default) or all")
+    ap.add_argument("--controllers", nargs="+", default=None,
+                    help="controllers by name (default: " + " ".join(DEFAULT_CONTROLLERS)
+                    + "): pd, pd_tuned, pd_frontier, ddpg, a training.evaluate name "
+                      "(pd_wheelover, nmpc), a learned group's name, or learned (every group)")
+    ap.add_argument("--cost-only", action="store_true",
+                    help="only measure and print the cost of one decision per controller")
     args = ap.parse_args(argv)
     if args.from_json:
         try:
             result = json.loads(Path(args.from_json).read_text())
             result["verdict"] = verdict(result["rows"])
+            if "v2" in result:
+                result["v2"].update(v2.verdicts(
+                    result["rows"], result.get("decision_cost", {}).get("controllers", {}),
+                    result["v2"]["required_conditions"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             print(f"benchmark: {args.from_json}: not a benchmark result ({exc})", file=sys.stderr)
             return 2
         return write_outputs(result, Path(args.out_dir))
     try:
         check_heldout()
+        conditions = _conditions_of(args)
         frontier = None if args.frontier == "none" else Path(args.frontier)
-        sea = [] if args.sea_states == ["none"] else sea_conditions(args.sea_states)
-        entries = build_entries(frontier, _parse_learned(args.learned), not args.no_discover)
+        entries = build_entries(frontier, _parse_learned(args.learned), not args.no_discover,
+                                args.controllers)
     except (ValueError, PolicyLoadError, OSError, SystemExit) as exc:
         print(f"benchmark: {exc}", file=sys.stderr)
         return 2
-    result = benchmark(entries, sea=sea)
+    if args.cost_only:
+        torch.set_num_threads(1)
+        cost = {"how": COST_HOW, "controllers": cost_table({e.label: e.factory for e in entries})}
+        print("\n".join(v2.cost_markdown(cost)).lstrip("\n"))
+        return 0
+    _announce_protocol()
+    result = benchmark(entries, conditions=conditions)
     publish("benchmark", headline(result), command_line("training.benchmark", argv))
     return write_outputs(result, Path(args.out_dir))
+
+
+def _conditions_of(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The conditions of ``--conditions`` or ``--sea-states`` (not both; default headline)."""
+    if args.conditions is not None and args.sea_states is not None:
+        raise ValueError("--conditions and --sea-states: give one of them")
+    if args.sea_states is None:
+        return conditions_from(args.conditions or ["headline"])
+    if args.sea_states == ["none"]:
+        return [f() for f in CONDITIONS]
+    seas = None if args.sea_states == ["all"] else args.sea_states
+    return [f() for f in CONDITIONS] + sea_conditions(seas)
+
+
+def _announce_protocol() -> None:
+    """Print the protocol file's commit (a warning on stderr when it is uncommitted)."""
+    p = v2.protocol_commit()
+    print(f"benchmark: protocol v2 {p['file']} at commit {p['commit']}")
+    if p.get("warning"):
+        print(f"benchmark: WARNING: {p['warning']}", file=sys.stderr)
 
 
 def write_outputs(result: dict[str, Any], out: Path) -> int:

@@ -40,13 +40,19 @@ def validation_paths(vcfg) -> list[Scenario]:
                         vcfg.segment_max_L, vcfg.max_turn_deg)
 
 
-def run_paths(make_controller: Callable[[], Any], scenarios: Sequence[Scenario]
+def run_paths(make_controller: Callable[[], Any], scenarios: Sequence[Scenario],
+              per_path: Optional[Callable[[Scenario, Any], dict[str, Any]]] = None
               ) -> dict[str, Any]:
-    """Run a fresh controller on each scenario; mean metrics and per-path rows."""
+    """Run a fresh controller on each scenario; mean metrics and per-path rows.
+
+    ``per_path(scenario, episode)``: more fields for a path's row, from its episode
+    (``kcs_guidance.runner.EpisodeResult``), such as the benchmark's v2 completion."""
     rows = []
     for sc in scenarios:
         res = run_closed_loop(sc, make_controller())
         m = dict(res.metrics)
+        if per_path is not None:
+            m.update(per_path(sc, res))
         m["scenario"] = sc.name
         m["termination"] = res.termination
         rows.append(m)

@@ -9,6 +9,10 @@ comparison of recordings:
   rule: a controller's error to its own active segment is an internal signal, not this.
 * Waypoints reached: in order, the trajectory must come within ``reach_tolerance_L`` (default
   0.5 L, the paper's success region) of each waypoint after it passed the previous one.
+* Waypoints passed, benchmark protocol v2 (``docs/benchmark/protocol.md``): the same ordered
+  search with a tolerance per waypoint that a feasible turn allows,
+  0.5 L + R_min (1/cos(theta/2) - 1) (theta the turn angle at the waypoint), and the
+  per-category aggregation and geometric-mean ratio of the protocol's headline.
 * Rudder effort on the rudder angle series passed in (the runner passes the actual rudder
   angle delta, what a recording of the ship state holds): mean |delta|, total variation
   sum |delta_{k+1} - delta_k|, RMS of the finite-difference rate.
@@ -19,7 +23,7 @@ Inputs: time in seconds (full scale), positions in ship lengths L (NED), rudder 
 """
 
 import math
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -29,6 +33,9 @@ from kcs_sim.constants import L_M
 
 #: Default reach tolerance of the metrics [L]: the paper's success region (Sec. 4.4).
 REACH_TOLERANCE_L = 0.5
+#: Turning radius of the protocol v2 pass rule [L]: the model's steady 35 deg turn has a radius
+#: of 1.49 L to starboard and 1.37 L to port (``kcs_sim.maneuvers.turning_circle``), rounded up.
+R_MIN_L = 1.5
 _CHUNK = 16384  # rows per block of the (T, S) distance computation
 
 
@@ -96,20 +103,23 @@ def path_heading_error_rad(xy_L: np.ndarray, heading_rad: np.ndarray,
 
 
 def waypoints_reached(xy_L: np.ndarray, waypoints_L: np.ndarray,
-                      tolerance_L: float = REACH_TOLERANCE_L) -> Tuple[int, int]:
+                      tolerance_L: Union[float, np.ndarray] = REACH_TOLERANCE_L
+                      ) -> Tuple[int, int]:
     """Count waypoints reached in order: (count, sample index of the last waypoint or -1).
 
     Waypoints are taken in order, each searched from the sample where the previous one was
-    passed: waypoint j is reached at the first such sample within ``tolerance_L`` [L] of it;
+    passed: waypoint j is reached at the first such sample within ``tolerance_L`` [L] of it
+    (one value for all, or one per waypoint (M,));
     a missed waypoint is passed at its closest approach (so one miss does not stop the count).
     The second value is the sample index at which the *last* waypoint was reached, -1 if not.
     """
     p = np.asarray(xy_L, dtype=float).reshape(-1, 2)
     wp = np.asarray(waypoints_L, dtype=float).reshape(-1, 2)
+    tol = np.broadcast_to(np.asarray(tolerance_L, dtype=float), (len(wp),))
     idx, count, last = 0, 0, -1
     for j, w in enumerate(wp):
         dist = np.hypot(p[idx:, 0] - w[0], p[idx:, 1] - w[1])
-        near = dist <= tolerance_L
+        near = dist <= tol[j]
         if near.any():
             idx += int(np.argmax(near))
             count += 1
@@ -118,6 +128,101 @@ def waypoints_reached(xy_L: np.ndarray, waypoints_L: np.ndarray,
         else:
             idx += int(np.argmin(dist))
     return count, last
+
+
+def turn_angles_rad(polyline_vertices_L: np.ndarray) -> np.ndarray:
+    """Turn angle theta [rad] in [0, pi] at each vertex after the first (V-1,): the angle
+    between the leg into it and the leg out of it; 0 at the last vertex (no leg out) and
+    where a leg has zero length."""
+    v = np.asarray(polyline_vertices_L, dtype=float).reshape(-1, 2)
+    if len(v) < 2:
+        raise ValueError("polyline needs at least 2 vertices")
+    d = np.diff(v, axis=0)
+    d_in, d_out = d[:-1], d[1:]
+    cross = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
+    dot = np.einsum("ij,ij->i", d_in, d_out)
+    return np.append(np.arctan2(np.abs(cross), dot), 0.0)
+
+
+def feasible_pass_distance_L(turn_rad: Union[float, np.ndarray], r_min_L: float = R_MIN_L,
+                             base_L: float = REACH_TOLERANCE_L) -> np.ndarray:
+    """Protocol v2 tolerance at a waypoint [L]: ``base_L + r_min_L (1/cos(theta/2) - 1)``.
+
+    R (1/cos(theta/2) - 1) is the distance from the vertex of a corner turning by theta to the
+    middle of the arc of radius R tangent to both legs (it starts R tan(theta/2) before the
+    vertex): 0.62 L for 90 deg and 4.30 L for 150 deg at R = 1.5 L; it grows without bound as
+    theta nears 180 deg (a reversal on the spot). ``theta`` [rad] in [0, pi].
+    """
+    th = np.asarray(turn_rad, dtype=float)
+    if not (np.isfinite(th).all() and (th >= 0.0).all() and (th <= math.pi).all()):
+        raise ValueError(f"turn_rad must lie in [0, pi], got {turn_rad!r}")
+    if not (math.isfinite(r_min_L) and r_min_L >= 0.0 and math.isfinite(base_L)
+            and base_L >= 0.0):
+        raise ValueError(f"r_min_L and base_L must be finite and >= 0, got {r_min_L!r}, "
+                         f"{base_L!r}")
+    with np.errstate(divide="ignore"):
+        return base_L + r_min_L * (1.0 / np.cos(0.5 * th) - 1.0)
+
+
+def completion_v2(xy_L: np.ndarray, waypoints_L: np.ndarray, start_xy_L: Sequence[float],
+                  r_min_L: float = R_MIN_L) -> Dict[str, Any]:
+    """Protocol v2 completion of one track (T, 2) [L] on the path start -> waypoints (M, 2).
+
+    Waypoints are searched in order (``waypoints_reached``), waypoint j counting as passed
+    within ``feasible_pass_distance_L`` of its turn angle; the last one (no turn) within
+    0.5 L: the ship reaches the end. Returns ``waypoints_passed_v2``, ``completed_v2`` (all
+    passed) and ``pass_distance_L`` (M,) as a list.
+    """
+    wp = np.asarray(waypoints_L, dtype=float).reshape(-1, 2)
+    if len(wp) < 1 or not np.isfinite(wp).all():
+        raise ValueError("waypoints_L must hold at least one finite (x_L, y_L) row")
+    tol = feasible_pass_distance_L(turn_angles_rad(polyline_L(start_xy_L, wp)), r_min_L)
+    passed, _ = waypoints_reached(xy_L, wp, tol)
+    return {"waypoints_passed_v2": int(passed), "completed_v2": bool(passed == len(wp)),
+            "pass_distance_L": [float(x) for x in tol]}
+
+
+def category_means(rows: Sequence[Mapping[str, Any]], categories: Sequence[str],
+                   keys: Sequence[str], count_keys: Sequence[str] = ()
+                   ) -> Dict[str, Dict[str, float]]:
+    """Per category (in order of first appearance): the mean of each of ``keys`` over its
+    rows, the number of rows whose ``count_keys`` are true, and ``n_paths``.
+
+    ``rows[i]`` belongs to ``categories[i]`` (the same length)."""
+    if len(rows) != len(categories):
+        raise ValueError(f"{len(rows)} rows but {len(categories)} categories")
+    out: Dict[str, Dict[str, float]] = {}
+    for cat in dict.fromkeys(categories):
+        mine = [r for r, c in zip(rows, categories) if c == cat]
+        entry: Dict[str, float] = {k: float(np.mean([float(r[k]) for r in mine])) for k in keys}
+        entry.update({k: int(sum(bool(r.get(k)) for r in mine)) for k in count_keys})
+        entry["n_paths"] = len(mine)
+        out[cat] = entry
+    return out
+
+
+def category_ratios(values: Mapping[str, float], reference: Mapping[str, float]
+                    ) -> Dict[str, float]:
+    """values[c] / reference[c] per category c of ``reference`` (both > 0 and finite)."""
+    missing = [c for c in reference if c not in values]
+    if missing or not reference:
+        raise ValueError(f"categories missing from the values: {missing or 'no categories'}")
+    out = {}
+    for c, ref in reference.items():
+        v = float(values[c])
+        if not (math.isfinite(v) and math.isfinite(ref) and v > 0.0 and ref > 0.0):
+            raise ValueError(f"category {c!r}: ratio of {v!r} to {ref!r} needs both finite "
+                             "and > 0")
+        out[c] = v / float(ref)
+    return out
+
+
+def geometric_mean_ratio(values: Mapping[str, float], reference: Mapping[str, float]) -> float:
+    """Geometric mean over the categories of values[c] / reference[c]: exp(mean(log ratio)).
+
+    Each category weighs the same whatever its number of paths or its scale of error."""
+    r = category_ratios(values, reference)
+    return float(math.exp(np.mean([math.log(x) for x in r.values()])))
 
 
 def _check_series(time_s: Any, x_L: Any, y_L: Any, rudder_rad: Any) -> Tuple[np.ndarray, ...]:
