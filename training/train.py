@@ -211,7 +211,7 @@ class SeedRun:
                 f"LOCK suspected: success 0 % over the last 100 episodes and "
                 f"{100 * row['actor_saturated_frac']:.0f} % of actor outputs saturated "
                 f"(mean |pre-tanh| {row['actor_preact_abs']:.1f}): rudder pinned at +-35 deg, "
-                "the ship circles. See training/README.md (observation scaling, "
+                "the ship circles. See docs/training.md (observation scaling, "
                 "actor_preact_penalty)."))
             self.lock_reported = True
         self.rows.append(row)

@@ -1,5 +1,5 @@
 # Shipped recipe: the paper's MDP (section 4) and Table I hyper-parameters, plus (see
-# training/README.md):
+# docs/training.md, "What the shipped recipe adds"):
 #   env.observation_scale       each observation component divided to order 1 (learns at all)
 #   ddpg.actor_preact_penalty   small penalty on the actor's pre-tanh output (no tanh lock)
 #   env.cross_track_penalty     reward option -w |d_c| per step (tighter tracking)

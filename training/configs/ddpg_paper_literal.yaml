@@ -1,6 +1,6 @@
 # The paper's settings read literally (section 4 and Table I), raw observation, no extras.
 # Kept for comparison: with these, most seeds lock (rudder pinned at +-35 deg, ship circling,
-# success 0 %); see training/README.md.
+# success 0 %); see docs/training.md.
 name: ddpg_paper_literal
 seed: 0
 total_steps: 1280000          # Table I "Trained Duration"

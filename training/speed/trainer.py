@@ -172,7 +172,7 @@ def bench_ensemble(make_cfg: Callable[[], TrainConfig], steps: int, k: int, repe
             "repeats": repeats, "steps_per_block": steps,
             "load_average": {"before": load_before, "after": _load()},
             # every pair in time order: on a shared virtual machine the host's state moves
-            # both throughputs, and not alike (training/README.md, "The host's state")
+            # both throughputs, and not alike (docs/training.md, "Speed, and how it is measured")
             "pairs": [{"end_s": round(t, 1), "single_steps_per_s": round(s.steps_per_s),
                        "steps_per_s_per_seed": round(e.steps_per_s), "ratio": round(q, 2)}
                       for t, (s, e), q in zip(ends, pairs, ratios)]}

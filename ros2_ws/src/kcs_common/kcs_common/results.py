@@ -4,7 +4,8 @@
 
     {"name": ..., "command": "python -m kcs_sim.bench --json", "date_utc": "...Z",
      "commit": {"sha": <git HEAD or null>, "dirty": <tracked files changed or null>},
-     "machine": {"cpu": ..., "cores": ..., "platform": ..., "python": ..., "numpy": ...,
+     "machine": {"cpu": ..., "cores": ..., "load_average": [1, 5, 15 min], "platform": ...,
+                 "python": ..., "numpy": ...,
                  "torch": ... (only if loaded)},
      "figures": {...}}
 
@@ -71,9 +72,11 @@ def _cpu_model() -> Optional[str]:
 
 
 def machine() -> Dict[str, Any]:
-    """The machine that measured: CPU model, logical cores, OS, and the versions of Python,
-    numpy and torch (the latter two only if the measuring process had loaded them)."""
+    """The machine that measured: CPU model, logical cores, the load average at the write
+    (1, 5, 15 min: a shared machine's other work slows a timing), OS, and the versions of
+    Python, numpy and torch (the latter two only if the measuring process had loaded them)."""
     info: Dict[str, Any] = {'cpu': _cpu_model(), 'cores': os.cpu_count(),
+                            'load_average': [round(x, 2) for x in os.getloadavg()],
                             'platform': platform.platform(),
                             'python': platform.python_version()}
     for module in ('numpy', 'torch'):
