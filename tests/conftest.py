@@ -1,7 +1,9 @@
 """Shared fixtures: a session-private ROS domain on loopback, an rclpy context, node processes."""
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -32,6 +34,7 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 # A measuring command run by a test writes its figures to a folder of this session, never
 # over the generated results in docs/results (kcs_common.results).
 os.environ['KCS_RESULTS_DIR'] = tempfile.mkdtemp(prefix='kcs_results_')
+atexit.register(shutil.rmtree, os.environ['KCS_RESULTS_DIR'], True)
 
 import roskit  # noqa: E402
 from kcs_experiments.processes import dds_environment  # noqa: E402

@@ -40,9 +40,11 @@ def benchmark_rows(fig: Dict[str, Any]) -> Rows:
     rows = []
     for group, g in groups.items():
         seeds = f", {g['n_seeds']} seeds" if g['n_seeds'] > 1 else ''
+        done = _f(g['n_completed'], 1).removesuffix('.0')
+        if g.get('n_completed_v2') is not None:
+            done += f" (v2: {_f(g['n_completed_v2'], 1).removesuffix('.0')})"
         more = (f"geometric-mean RMS ratio to {fig['reference']} "
-                f"**{_f(g['ratio_to_reference'], 2)}**; completed "
-                f"{_f(g['n_completed'], 1).removesuffix('.0')} of {g['n_paths']}")
+                f"**{_f(g['ratio_to_reference'], 2)}**; completed {done} of {g['n_paths']}")
         rows.append([f'{group}{seeds}', _f(g['rms_cte_L'], 3), _f(g['mean_abs_rudder_deg'], 2),
                      more])
     return rows

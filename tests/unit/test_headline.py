@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from training.evaluation.headline import geometric_ratio, headline
+from training.evaluation.headline import headline, ratio_to_reference
 
 
 def _row(group, condition, by_kind, seed=None, kind='pd', rudder=5.0, done=20):
@@ -19,11 +19,11 @@ REF = {'sharp_corners': 1.0, 'u_turns': 0.4}
 def test_the_ratio_is_the_geometric_mean_over_categories():
     ref = _row('pd_tuned', 'calm', REF)
     # half the error on the corners, twice on the U-turns: level overall
-    assert geometric_ratio(_row('x', 'calm', {'sharp_corners': 0.5, 'u_turns': 0.8}),
+    assert ratio_to_reference(_row('x', 'calm', {'sharp_corners': 0.5, 'u_turns': 0.8}),
                            ref) == pytest.approx(1.0)
-    assert geometric_ratio(_row('x', 'calm', {'sharp_corners': 0.5, 'u_turns': 0.2}),
+    assert ratio_to_reference(_row('x', 'calm', {'sharp_corners': 0.5, 'u_turns': 0.2}),
                            ref) == pytest.approx(0.5)
-    assert geometric_ratio(_row('x', 'calm', {'sharp_corners': 0.5}), ref) is None
+    assert ratio_to_reference(_row('x', 'calm', {'sharp_corners': 0.5}), ref) is None
 
 
 def test_groups_average_their_seeds_per_condition_and_the_frontier_is_left_out():
@@ -40,6 +40,13 @@ def test_groups_average_their_seeds_per_condition_and_the_frontier_is_left_out()
     assert sac['mean_abs_rudder_deg'] == pytest.approx(5.0) and sac['n_completed'] == 15
     assert 'pd_frontier' not in out['conditions']['calm']
     assert out['conditions']['wind']['pd_tuned']['ratio_to_reference'] == pytest.approx(1.0)
+
+
+def test_the_benchmark_s_own_ratio_and_completion_v2_are_taken_when_present():
+    row = dict(_row('sac', 'calm', REF), v2={'gm_rms_ratio': 0.75}, n_completed_v2=22)
+    out = headline({'rows': [_row('pd_tuned', 'calm', REF), row]})['conditions']['calm']
+    assert out['sac']['ratio_to_reference'] == 0.75 and out['sac']['n_completed_v2'] == 22
+    assert out['pd_tuned']['n_completed_v2'] is None
 
 
 def test_without_the_reference_there_is_no_ratio():

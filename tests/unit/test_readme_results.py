@@ -51,7 +51,7 @@ def _benchmark_figures() -> dict:
                 'mean_abs_rudder_deg': rudder, 'n_completed': done, 'n_paths': 24}
     return {'reference': 'pd_tuned', 'wall_s': 1.0, 'conditions': {'calm': {
         'pd_tuned': group(1.0, 0.359, 8.29, 20.0),
-        'sac_paper': group(0.98, 0.398, 8.65, 23.3333, seeds=3)}}}
+        'sac_paper': dict(group(0.98, 0.398, 8.65, 23.3333, seeds=3), n_completed_v2=24.0)}}}
 
 
 def _demo_figures() -> dict:
@@ -70,7 +70,7 @@ def test_benchmark_and_demo_rows_show_error_and_rudder_side_by_side(tmp_path):
     assert _tool('--write', '--readme', readme, '--results', results).returncode == 0
     lines = readme.read_text().splitlines()
     sac = next(line for line in lines if 'sac_paper, 3 seeds' in line)
-    assert '| 0.398 | 8.65 |' in sac and 'to pd_tuned **0.98**' in sac and '23.3 of 24' in sac
+    assert '| 0.398 | 8.65 |' in sac and 'to pd_tuned **0.98**' in sac and '23.3 (v2: 24) of 24' in sac
     demo = next(line for line in lines if 'ellipse, calm' in line)
     assert '| 0.200 / 0.100 | 3.03 / 7.59 |' in demo and 'DDPG -50.0 % RMS' in demo
     assert '](docs/results/demo.json)' in demo and 'cores, load' in demo

@@ -2,36 +2,36 @@
 
 For each row of a benchmark result (one controller, or one seed of a learned group, in one
 condition) the RMS ratio to the reference controller is the geometric mean over the path
-categories c (sharp corners, U-turns, gentle curves, random, the paper's paths) of
-
-    ratio = (prod_c RMS_c / RMS_c,ref) ** (1 / n_c)
-
-so that no category weighs more for holding larger errors (the sharp corners hold most of
-every controller's error); below 1 is better than the reference. A group's figure is the mean
-over its seeds of each seed's figures. The PD-ILOS frontier (PD tuned at several rudder
-budgets) is left out: it is a curve, not a controller.
+categories (sharp corners, U-turns, gentle curves, random, the paper's paths) of
+RMS_c / RMS_c,ref (protocol v2, ``docs/benchmark/protocol.md``): the row's own ``v2`` entry
+where the benchmark wrote one, else ``kcs_guidance.metrics.geometric_mean_ratio`` against the
+reference row of the same condition. Below 1 is better than the reference. A group's figure is
+the mean over its seeds of each seed's figures. The PD-ILOS frontier (PD tuned at several
+rudder budgets) is left out: it is a curve, not a controller.
 """
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 from typing import Any, Dict, List, Optional
+
+from kcs_guidance.metrics import geometric_mean_ratio
 
 REFERENCE = 'pd_tuned'
 SKIPPED_KINDS = ('pd_frontier',)
 
 
-def geometric_ratio(row: Dict[str, Any], ref: Dict[str, Any]) -> Optional[float]:
-    """Geometric mean over the reference's categories of RMS_c / RMS_c,ref (None if a
-    category is missing or the reference's RMS there is not positive)."""
-    cats = ref.get('by_kind') or {}
-    logs = []
-    for cat, ref_cat in cats.items():
-        mine = (row.get('by_kind') or {}).get(cat)
-        if not mine or not ref_cat.get('rms_cte_L') or mine.get('rms_cte_L') is None:
-            return None
-        logs.append(math.log(mine['rms_cte_L'] / ref_cat['rms_cte_L']))
-    return math.exp(sum(logs) / len(logs)) if logs else None
+def _rms_by_kind(row: Dict[str, Any]) -> Dict[str, float]:
+    return {k: v['rms_cte_L'] for k, v in (row.get('by_kind') or {}).items()}
+
+
+def ratio_to_reference(row: Dict[str, Any], ref: Optional[Dict[str, Any]]) -> Optional[float]:
+    """The row's geometric-mean RMS ratio to ``ref`` (None without a reference or a category)."""
+    if row.get('v2'):
+        return row['v2'].get('gm_rms_ratio')
+    mine, theirs = _rms_by_kind(row), _rms_by_kind(ref or {})
+    if not theirs or set(theirs) - set(mine):
+        return None
+    return geometric_mean_ratio({k: mine[k] for k in theirs}, theirs)
 
 
 def _mean(values: List[Optional[float]]) -> Optional[float]:
@@ -42,10 +42,11 @@ def _mean(values: List[Optional[float]]) -> Optional[float]:
 def _group_figures(rows: List[Dict[str, Any]], ref: Optional[Dict[str, Any]]) -> Dict[str, Any]:
     return {
         'n_seeds': len(rows),
-        'ratio_to_reference': _mean([geometric_ratio(r, ref) if ref else None for r in rows]),
+        'ratio_to_reference': _mean([ratio_to_reference(r, ref) for r in rows]),
         'rms_cte_L': _mean([r.get('rms_cte_L') for r in rows]),
         'mean_abs_rudder_deg': _mean([r.get('mean_abs_rudder_deg') for r in rows]),
         'n_completed': _mean([r.get('n_completed') for r in rows]),
+        'n_completed_v2': _mean([r.get('n_completed_v2') for r in rows]),
         'n_paths': rows[0].get('n_paths'),
     }
 
