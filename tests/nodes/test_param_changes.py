@@ -39,7 +39,7 @@ NODES = {
     'agent': ('kcs_drl_agent.agent_node', 'AgentNode', 'kcs_drl_agent', 'agent'),
     'recorder': ('kcs_recording.recorder', 'RecorderNode', 'kcs_recording', 'recorder'),
     'replay': ('kcs_recording.replay', 'ReplayNode', 'kcs_recording', 'replay'),
-    'foxglove_bridge': ('kcs_foxglove.foxglove_bridge', 'FoxgloveBridge', 'kcs_experiments',
+    'foxglove_bridge': ('kcs_foxglove.foxglove_bridge', 'FoxgloveBridge', 'kcs_foxglove',
                         'foxglove_bridge'),
 }
 
@@ -53,7 +53,7 @@ def base_params(node: str, tmp_path: Path) -> dict:
     if node == 'recorder':
         return {'output': str(tmp_path / 'bag')}
     if node == 'replay':
-        from test_replay import state_bag
+        from bagkit import state_bag
         bag = tmp_path / 'replayed'
         if not bag.exists():
             state_bag(bag)
@@ -223,7 +223,7 @@ def _replay_message_spacing_s(node) -> float:
 def _fox_lookahead_drawn(node) -> float:
     """The lookahead distance the bridge draws the next state's scene with [L]."""
     from kcs_interfaces.msg import ShipState
-    from kcs_experiments import foxglove_bridge as fb
+    from kcs_foxglove import foxglove_bridge as fb
     drawn = []
     fake = SimpleNamespace(log=lambda *a, **k: None)
     node.channels[''] = SimpleNamespace(pose=fake, tf=fake, scene=fake, series=fake)
