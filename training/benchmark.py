@@ -303,15 +303,18 @@ def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
 
 def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
               suite: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
-    """One row per condition and controller (suite means, see :func:`summarize`)."""
+    """One row per condition and controller (suite means, see :func:`summarize`; ``wall_s``:
+    the seconds its paths took)."""
     kinds = [k for k, _ in suite]
     rows = []
     for cond in conditions:
         scen = [in_condition(sc, cond) for _, sc in suite]
         for e in entries:
+            t0 = time.perf_counter()
             res = run_paths(e.factory, scen, per_path=v2.path_fields)
             rows.append({"condition": cond["name"], "controller": e.label, "group": e.group,
-                         "kind": e.kind, "seed": e.seed, **summarize(res, kinds)})
+                         "kind": e.kind, "seed": e.seed, **summarize(res, kinds),
+                         "wall_s": round(time.perf_counter() - t0, 2)})
     return rows
 
 
