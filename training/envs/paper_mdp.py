@@ -18,6 +18,23 @@ Reward (eq. 5-6), on the state after the step, d_c and d_wp in L, chi_e in rad:
     + goal_reward (100) on entering goal_radius_L (0.5 L) of the goal.
 The bracketed penalties are options (all 0 in the paper); a = delta_c / 35 deg.
 
+Path reward (``reward_kind: path``; not in the paper), for the preview controllers: with s the
+progress along the polyline and e the signed error to it (``kcs_guidance.progress``), on the
+state after the step,
+    r_t = progress_reward (s_t - s_{t-1}) / dt_nd - path_distance_penalty |e_t|
+          - rudder_angle_penalty a^2 - rudder_change_penalty (a - a_prev)^2
+          [- cross_track_penalty |d_c|]
+(progress in L per non-dimensional time: about 1 at design speed along the path); no bonus
+for reaching a waypoint or the end. The episode ends (true terminal) when the waypoint
+manager finishes the last waypoint (the controller's rule: its circle of acceptance or its
+normal; a success when within ``end_tolerance_L`` of the path), or the model leaves its
+domain; it is truncated (bootstrapped, counted as ``missed``) when |e| exceeds ``off_path_limit_L`` (no escape from the penalties by leaving)
+or at the time limit.
+
+Training paths: ``path_kind: paper`` (the random goal, then random segments) or ``mixed``
+(corners and arcs, ``training.envs.training_paths``). Observation ``observation_kind:
+preview``: the path ahead (``kcs_drl_agent.observation.observe_preview_batch``).
+
 Termination (true terminal, no bootstrapping): goal reached; waypoint missed = the ship is
 beyond the goal (along-track distance >= segment length, i.e. past the normal through the
 goal) while its velocity points away from the goal (v . (goal - p) < 0); the model leaving
@@ -36,12 +53,16 @@ import numpy as np
 
 from kcs_drl_agent.action import ActionSpec
 from kcs_drl_agent.observation import (OBSERVATION_NAMES, Disturbance, ObservationSpec,
-                                      observe_batch)
+                                      observe_batch, observe_preview_batch)
+from kcs_guidance.progress import PathProgress
 from kcs_guidance.waypoints import BatchedWaypointManager
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y, ModelDomainError, initial_state, step_nd
 from training.envs.sea import ShipDisturbances, sea_config
+from training.envs.training_paths import check_mixed, mixed_path
 
+#: the paper's observation: a preview env takes only the waypoint manager's errors from it
+_PAPER_SPEC = ObservationSpec()
 #: episode end reasons (info["reason"])
 RUNNING, GOAL, MISSED, TIME_LIMIT, MODEL_DOMAIN = "running", "goal", "missed", "time_limit", \
     "model_domain"
@@ -92,15 +113,36 @@ class EnvConfig:
     # disturbances (issue 10; not in the paper): None = off = calm water, the paper's MDP; else
     # a mapping validated by training.envs.sea.SeaConfig (fixed sea state or randomised ranges)
     sea: Optional[dict] = None
+    # the preview observation (kcs_drl_agent.observation, kind "preview"): the path ahead, with
+    # its progress search window (back, ahead) [L] (kcs_guidance.progress)
+    observation_kind: str = "paper"
+    progress_window_L: tuple[float, float] = (1.0, 3.0)
+    # the path reward (module doc): "paper" (eq. 5-6) or "path"
+    reward_kind: str = "paper"
+    progress_reward: float = 1.0
+    path_distance_penalty: float = 1.0
+    off_path_limit_L: float = 8.0
+    end_tolerance_L: float = 1.0          # path reward: "success" = finished this close to it
+    # training paths: "paper" or "mixed" (training.envs.training_paths: corners with turns
+    # U(min_turn_deg, max_turn_deg) and legs segment_min_L..segment_max_L, and arcs)
+    path_kind: str = "paper"
+    first_leg_max_bearing_deg: float = 45.0
+    arc_probability: float = 0.3
+    arc_radius_L: tuple[float, float] = (11.0, 60.0)
+    arc_turn_deg: tuple[float, float] = (45.0, 270.0)
+    arc_chord_L: tuple[float, float] = (1.5, 4.0)
 
     def __post_init__(self) -> None:
         sea_config(self.sea)                 # validates the section (ConfigError names fields)
         self.observation_scale = tuple(float(s) for s in self.observation_scale)
         self.observation_names = tuple(self.observation_names)
+        self.progress_window_L = tuple(float(w) for w in self.progress_window_L)
         try:
-            ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+            self.observation_spec
         except ValueError as exc:
-            raise ValueError(f"EnvConfig observation_names/observation_scale: {exc}") from None
+            raise ValueError(f"EnvConfig observation_names/observation_scale/observation_kind/"
+                             f"progress_window_L: {exc}") from None
+        self._check_path_options()
         if self.episode_waypoints < 1 or not (0 < self.segment_min_L <= self.segment_max_L):
             raise ValueError("EnvConfig: need episode_waypoints >= 1 and 0 < segment_min_L <= "
                              "segment_max_L")
@@ -127,9 +169,35 @@ class EnvConfig:
                self.cross_track_penalty) < 0:
             raise ValueError("EnvConfig: reward penalties must be >= 0")
 
+    def _check_path_options(self) -> None:
+        """The reward and path-kind options (ValueError naming the field)."""
+        if self.reward_kind not in ("paper", "path"):
+            raise ValueError("reward_kind: must be 'paper' or 'path'")
+        if self.path_kind not in ("paper", "mixed"):
+            raise ValueError("path_kind: must be 'paper' or 'mixed'")
+        for name in ("progress_reward", "path_distance_penalty"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name}: must be finite and >= 0")
+        for name in ("off_path_limit_L", "end_tolerance_L"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name}: must be finite and > 0")
+        if self.max_turn_deg > 180.0:
+            raise ValueError("max_turn_deg: at most 180")
+        if self.path_kind == "mixed":
+            check_mixed(self)
+
     @property
     def observation_spec(self) -> ObservationSpec:
-        return ObservationSpec(scale=self.observation_scale, names=self.observation_names)
+        if self.observation_kind == "preview":
+            return ObservationSpec(scale=self.observation_scale, names=self.observation_names,
+                                   kind="preview", window_L=self.progress_window_L)
+        return ObservationSpec(scale=self.observation_scale, names=self.observation_names,
+                               kind=self.observation_kind)
+
+    @property
+    def uses_progress(self) -> bool:
+        """Whether the env tracks the path progress (preview observation or path reward)."""
+        return self.observation_kind == "preview" or self.reward_kind == "path"
 
     @property
     def action_spec(self) -> ActionSpec:
@@ -145,6 +213,8 @@ class EnvConfig:
         d = asdict(self)
         d["observation_scale"] = list(self.observation_scale)
         d["observation_names"] = list(self.observation_names)
+        for k in ("progress_window_L", "arc_radius_L", "arc_turn_deg", "arc_chord_L"):
+            d[k] = list(d[k])
         return d
 
 
@@ -230,6 +300,12 @@ class BatchedShipEnv:
         self.chi_e = np.zeros(self.n)
         self.action_spec = cfg.action_spec
         self.bases = [self.action_spec.base_controller() for _ in range(self.n)]
+        self.progress = (PathProgress(self.n, *cfg.progress_window_L,
+                                      max_vertices=cfg.episode_waypoints + 1)
+                         if cfg.uses_progress else None)
+        self.path_s = np.zeros(self.n)            # progress along the path [L]
+        self.path_e = np.zeros(self.n)            # signed error to the polyline [L]
+        self.last_command_rad = np.zeros(self.n)  # the command held over the last step
 
     def rudder_rad(self, a: np.ndarray) -> np.ndarray:
         """Hook: rudder commands (N,) [rad] from normalised actions (N,), the agent's
@@ -283,7 +359,11 @@ class BatchedShipEnv:
         u0 = np.empty(len(rows))
         for j, i in enumerate(rows.tolist()):
             g = i // self.group_size
-            paths[j] = self.sample_path(g) if c.episode_waypoints > 1 else self.sample_goal(g)
+            if c.path_kind == "mixed":
+                paths[j] = mixed_path(self.rngs[g], c)
+            else:
+                paths[j] = self.sample_path(g) if c.episode_waypoints > 1 else \
+                    self.sample_goal(g)
             u0[j] = self._start_speed(i)
         self._start_episodes(rows, paths, u0)
         self._observe_rows(rows)
@@ -300,6 +380,7 @@ class BatchedShipEnv:
         self.states[rows, U] = u0_nd
         self.steps[rows] = 0
         self.prev_action[rows] = 0.0
+        self.last_command_rad[rows] = 0.0
         self.episode_return[rows] = 0.0
         for i in rows.tolist():
             if self.bases[i] is not None:
@@ -310,6 +391,8 @@ class BatchedShipEnv:
         (``rest_L``) and the waypoint manager (checked there: ``path_geometry_batch``)."""
         r, m = paths.shape[:2]
         self.manager.reset_rows(rows, paths, np.zeros((r, 2)))
+        if self.progress is not None:
+            self.progress.reset_rows(rows, [np.vstack((np.zeros((1, 2)), p)) for p in paths])
         for j, i in enumerate(rows.tolist()):
             self.paths[i] = paths[j]
         self.goals[rows] = paths[:, -1]
@@ -327,7 +410,16 @@ class BatchedShipEnv:
         episode's disturbance, per ship when each sails its own sea); returns the path errors."""
         dist = ([self.disturbances.disturbance(int(i)) for i in rows] if self.disturbances.on
                 else self.cfg.disturbance)
-        obs, err, chi_e = observe_batch(self.manager, self.states[rows], self.spec, rows, dist)
+        preview = self.spec.kind == "preview"      # the manager for its errors and end only
+        obs, err, chi_e = observe_batch(self.manager, self.states[rows],
+                                        _PAPER_SPEC if preview else self.spec, rows, dist)
+        if preview:
+            obs, self.path_s[rows], self.path_e[rows] = observe_preview_batch(
+                self.progress, self.states[rows], self.spec, self.last_command_rad[rows], rows,
+                dist)
+        elif self.progress is not None:
+            self.path_s[rows], self.path_e[rows], _ = self.progress.update(
+                rows, self.states[rows, X], self.states[rows, Y])
         self.obs[rows] = obs
         self.d_wp[rows] = err["distance_to_waypoint_L"]
         self.chi_e[rows] = chi_e
@@ -372,29 +464,40 @@ class BatchedShipEnv:
                     bad[i] = True
         return bad
 
-    def _reward(self, a: np.ndarray, err: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. (5-6) with the options, on the state after the step; (reward, success).
-        ``a``: the rudder command / 35 deg (what the rudder penalties price)."""
+    def _reward(self, a: np.ndarray, err: dict[str, np.ndarray], s_before: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (5-6) or the path reward (module doc) with the options, on the state after the
+        step; (reward, success). ``a``: the rudder command / 35 deg (what the rudder penalties
+        price); ``s_before``: the path progress before the step [L]."""
         c = self.cfg
         rows = np.arange(self.n)
         k = err["active_index"]
         d_c = err["cross_track_error_L"]
         d_wp = err["distance_to_waypoint_L"]
-        d_reward = d_wp + self.rest_L[rows, k] if c.distance_reward_to == "goal_along_path" \
-            else d_wp
-        reward = paper_reward(d_c, self.chi_e, d_reward)
+        if c.reward_kind == "path":
+            reward = (c.progress_reward * (self.path_s - s_before) / c.dt_nd
+                      - c.path_distance_penalty * np.abs(self.path_e))
+        else:
+            d_reward = d_wp + self.rest_L[rows, k] \
+                if c.distance_reward_to == "goal_along_path" else d_wp
+            reward = paper_reward(d_c, self.chi_e, d_reward)
         if c.rudder_angle_penalty > 0:
             reward -= c.rudder_angle_penalty * a * a
         if c.rudder_change_penalty > 0:
             reward -= c.rudder_change_penalty * (a - self.prev_action) ** 2
         if c.cross_track_penalty > 0:
             reward -= c.cross_track_penalty * np.abs(d_c)
+        if c.reward_kind == "path":          # no bonus: the end is where the manager finishes
+            return reward, err["finished"].copy()
         on_last = k == self.manager.n_waypoints - 1
         success = on_last & (d_wp <= c.goal_radius_L)
         return reward + np.where(success, c.goal_reward, 0.0), success
 
     def _missed(self, err: dict[str, np.ndarray], success: np.ndarray) -> np.ndarray:
-        """Missed waypoint: on the last segment, past the normal through the goal, moving away."""
+        """Missed waypoint: on the last segment, past the normal through the goal, moving away;
+        with the path reward: off the path by more than ``off_path_limit_L``."""
+        if self.cfg.reward_kind == "path":
+            return ~success & (np.abs(self.path_e) > self.cfg.off_path_limit_L)
         if not self.cfg.missed_waypoint:
             return np.zeros(self.n, bool)
         s = self.states
@@ -406,6 +509,20 @@ class BatchedShipEnv:
                        + vel_e * (self.goals[:, 1] - s[:, Y])) < 0.0
         return ~success & on_last & beyond & moving_away
 
+    def _ends(self, err: dict[str, np.ndarray], ended: np.ndarray, bad: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(success, missed, terminated, truncated) of the step; ``ended``: the goal reached
+        (paper) or the path finished (path reward: a success when within ``end_tolerance_L``
+        of it; off the path it is truncated, bootstrapped, not terminated)."""
+        missed = self._missed(err, ended)
+        over = self.steps >= self.cfg.max_steps
+        if self.cfg.reward_kind == "path":
+            terminated = ended | bad
+            success = ended & (np.abs(self.path_e) <= self.cfg.end_tolerance_L)
+            return success, missed, terminated, ~terminated & (over | missed)
+        terminated = ended | missed | bad
+        return ended, missed, terminated, ~terminated & over
+
     def step(self, actions: np.ndarray):
         """Apply normalised actions (N,) or (N, 1) in [-1, 1]; see the class docstring."""
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n), -1.0, 1.0)
@@ -414,13 +531,13 @@ class BatchedShipEnv:
             a = delta_c / RUDDER_LIMIT_RAD
         bad = self._advance(delta_c)
         self.steps += 1
+        self.last_command_rad = np.asarray(delta_c, dtype=float).copy()
+        s_before = self.path_s.copy()
         self.obs = np.empty_like(self.obs)     # a new array: the caller may hold the old one
         err = self._observe_rows(np.arange(self.n))
         next_obs = self.obs.copy()
-        reward, success = self._reward(a, err)
-        missed = self._missed(err, success)
-        terminated = success | missed | bad
-        truncated = ~terminated & (self.steps >= self.cfg.max_steps)
+        reward, ended = self._reward(a, err, s_before)
+        success, missed, terminated, truncated = self._ends(err, ended, bad)
         self.prev_action = a
         self.episode_return += reward
         info = {"success": success, "missed": missed, "model_domain": bad,
@@ -442,6 +559,7 @@ class BatchedShipEnv:
                 "episode_return": self.episode_return.copy(),
                 "active_index": self.manager.active_index.copy(),
                 "finished": self.manager.finished.copy(),
+                "path_s": self.path_s.copy(), "last_command_rad": self.last_command_rad.copy(),
                 "rngs": [r.bit_generator.state for r in self.rngs]}
 
     def load_state_dict(self, sd: dict[str, Any]) -> None:
@@ -457,6 +575,9 @@ class BatchedShipEnv:
             self._set_paths(np.array([i]), paths[i][np.isfinite(paths[i]).all(axis=1)][None])
         self.manager.active_index[:] = np.asarray(sd["active_index"], dtype=np.int64)
         self.manager.finished[:] = np.asarray(sd["finished"], dtype=bool)
+        self.last_command_rad = np.array(sd.get("last_command_rad", np.zeros(self.n)), float)
+        if self.progress is not None:
+            self.progress.s_L[:] = np.asarray(sd["path_s"], dtype=float)
         self._observe_rows(np.arange(self.n))
 
 

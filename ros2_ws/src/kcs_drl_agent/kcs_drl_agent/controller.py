@@ -10,7 +10,10 @@ Same protocol as ``kcs_guidance.controllers.PDILOSController`` so that
     ctrl.last_errors                             # PathErrors of the last act (with chi_e)
 
 Per ``act``: the WaypointManager switching rule and errors, the observation of
-:func:`kcs_drl_agent.observation.observe` (the same function the training environment calls),
+:func:`kcs_drl_agent.observation.observe` (the same function the training environment calls;
+for a policy whose JSON gives the ``preview`` observation kind,
+:func:`kcs_drl_agent.observation.observe_preview` on the controller's own path progress, the
+function the batched environment calls with one row per ship),
 the actor's tanh output times the action scale (35 deg). A state that is not finite gives no
 command: ``act`` returns None and ``last_reason`` says why (never a NaN command).
 """
@@ -27,10 +30,13 @@ import numpy as np
 import torch
 
 from kcs_drl_agent.action import ActionSpec
-from kcs_drl_agent.observation import CALM, Disturbance, ObservationSpec, observe
+from kcs_drl_agent.observation import (CALM, Disturbance, ObservationSpec, observe,
+                                      observe_preview)
 from kcs_drl_agent.policy import Actor, PolicyLoadError, load_policy
-from kcs_guidance.waypoints import DEFAULT_FINAL_RADIUS_L, PathErrors, WaypointManager
-from kcs_sim.model import STATE_SIZE
+from kcs_guidance.progress import PathProgress
+from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, PathErrors, WaypointManager,
+                                    course_over_ground_rad)
+from kcs_sim.model import PSI, STATE_SIZE, U, V, X, Y
 from kcs_common.share import share_file
 from kcs_common.state import check_state_nd
 
@@ -62,8 +68,9 @@ def check_options(path: Path, spec: ObservationSpec, action: ActionSpec,
     """Refuse (PolicyLoadError naming both) a policy whose options differ from the agent's."""
     if observation_names is not None:
         want = tuple(observation_names)
+        kind = "preview" if any(n.startswith("preview_") for n in want) else "paper"
         try:
-            ObservationSpec(scale=(1.0,) * len(want), names=want)
+            ObservationSpec(scale=(1.0,) * len(want), names=want, kind=kind)
         except ValueError as exc:
             raise PolicyLoadError(f"agent configuration: {exc}") from None
         if want != spec.names:
@@ -114,6 +121,10 @@ class DDPGController:
             self.metadata.get("action"))
         self.base = self.action.base_controller()
         self.disturbance: Disturbance = CALM
+        #: path progress of the preview observation (None for the paper's kind)
+        self.progress = PathProgress(1, *spec.window_L) if spec.kind == "preview" else None
+        #: the last command returned [rad] (the preview observation's last_command_rad)
+        self.last_command_rad = 0.0
         self.last_reason = ""
         self.last_observation: Optional[np.ndarray] = None
         #: PathErrors of the last ``act`` (course_error_rad = chi_e of the observation), or None
@@ -154,7 +165,11 @@ class DDPGController:
     def reset(self, waypoints_L: np.ndarray, state_nd: np.ndarray) -> None:
         """New path from the ship's position in ``state_nd`` (7,)."""
         s = check_state_nd(state_nd)
-        self.waypoints.reset(waypoints_L, (float(s[3]), float(s[4])))
+        self.waypoints.reset(waypoints_L, (float(s[X]), float(s[Y])))
+        if self.progress is not None:
+            self.progress.reset_rows([0], [np.vstack((s[[X, Y]].reshape(1, 2),
+                                                      self.waypoints.waypoints_L))])
+        self.last_command_rad = 0.0
         if self.base is not None:
             self.base.reset(waypoints_L, s)
         self.last_reason = ""
@@ -176,7 +191,7 @@ class DDPGController:
             bad = [i for i in range(STATE_SIZE) if not math.isfinite(s[i])]
             self.last_reason = f"non-finite state component(s) {bad}: no command"
             return None
-        obs, err, chi_e = observe(self.waypoints, s, self.spec, self.disturbance)
+        obs, err, chi_e = self._observe(s)
         self.last_observation = obs
         self.last_errors = dataclasses.replace(err, course_error_rad=float(chi_e))
         if not np.isfinite(obs).all():
@@ -189,4 +204,16 @@ class DDPGController:
             self.last_reason = "policy output not finite: no command"
             return None
         self.last_reason = ""
+        self.last_command_rad = delta_c
         return delta_c
+
+    def _observe(self, s: np.ndarray) -> tuple[np.ndarray, PathErrors, float]:
+        """(observation, the manager's errors, chi_e [rad]) of the state ``s`` for the kind."""
+        if self.progress is None:
+            return observe(self.waypoints, s, self.spec, self.disturbance)
+        err = self.waypoints.update(float(s[X]), float(s[Y]))
+        chi_e = self.waypoints.course_error_rad(
+            course_over_ground_rad(float(s[PSI]), float(s[U]), float(s[V])), err.path_angle_rad)
+        obs, _, _ = observe_preview(self.progress, s, self.spec, self.last_command_rad,
+                                    self.disturbance)
+        return obs, err, chi_e

@@ -28,16 +28,38 @@ takes them); none given = calm water, no current.
 The environment (training/envs/paper_mdp.py, single and batched) and the controller
 (kcs_drl_agent/controller.py, used by the ROS agent node) both call :func:`build_observation`;
 the geometry comes from kcs_guidance's WaypointManager (one implementation).
+
+The ``preview`` kind (``ObservationSpec.kind``; not in the paper) sees the path ahead instead
+of one segment. Components, in this order (``preview_names``):
+  preview_<d>L_x_L, preview_<d>L_y_L   for each preview distance d [L] (increasing): the point
+                         of the polyline at arclength s + d (s the ship's progress,
+                         ``kcs_guidance.progress.PathProgress``; continued straight past the
+                         end) relative to the ship, rotated into the body frame:
+                         x_b = dN cos(psi) + dE sin(psi) (ahead), y_b = -dN sin(psi) +
+                         dE cos(psi) (to starboard) [L]; NED in, body frame out
+  path_cross_track_error_L  signed distance to the polyline within the progress window
+                         (> 0: the ship to starboard of the path) [L]
+  u_nd, v_nd             surge and sway speed (state[U], state[V]) [U_des]
+  yaw_rate_nd            r' (state[R])
+  rudder_angle_rad       actual rudder angle (state[DELTA]) [rad]
+  last_command_rad       the rudder command held over the step just made (0 after a reset) [rad]
+then any of relative_wind_u_nd, relative_wind_v_nd, current_u_nd, current_v_nd (as above).
+The progress window (``ObservationSpec.window_L`` = (back, ahead) [L]) is part of the
+definition. :func:`observe_preview_batch` computes it for rows of a batch of ships; the
+controller calls the same function with one row (:func:`observe_preview`).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
+from kcs_guidance.progress import (DEFAULT_WINDOW_AHEAD_L, DEFAULT_WINDOW_BACK_L, PathProgress,
+                                   check_window)
 from kcs_guidance.waypoints import (BatchedWaypointManager, PathErrors, WaypointManager,
                                     course_over_ground_rad)
 from kcs_common.angles import ssa
@@ -49,6 +71,46 @@ OBSERVATION_NAMES: tuple[str, ...] = (
 EXTRA_NAMES: tuple[str, ...] = (
     "next_turn_rad", "next_segment_length_L", "rudder_angle_rad", "relative_wind_u_nd",
     "relative_wind_v_nd", "current_u_nd", "current_v_nd")
+#: observation kinds: the paper's (one segment) and the path ahead
+KINDS: tuple[str, ...] = ("paper", "preview")
+PREVIEW_CORE_NAMES: tuple[str, ...] = (
+    "path_cross_track_error_L", "u_nd", "v_nd", "yaw_rate_nd", "rudder_angle_rad",
+    "last_command_rad")
+DISTURBANCE_NAMES: tuple[str, ...] = (
+    "relative_wind_u_nd", "relative_wind_v_nd", "current_u_nd", "current_v_nd")
+_PREVIEW_POINT = re.compile(r"preview_(.+)L_([xy])_L$")
+
+
+def preview_names(distances_L: Sequence[float], disturbance: bool = False) -> tuple[str, ...]:
+    """The component names of a preview observation with these preview distances [L]."""
+    points = tuple(f"preview_{float(d):g}L_{axis}_L" for d in distances_L for axis in "xy")
+    return points + PREVIEW_CORE_NAMES + (DISTURBANCE_NAMES if disturbance else ())
+
+
+def preview_distances_from_names(names: Sequence[str]) -> tuple[float, ...]:
+    """The preview distances [L] of a preview observation's names; ValueError naming the
+    problem when they are not ``preview_names(d)`` + any disturbance names in order."""
+    n_points = 0
+    while n_points < len(names) and _PREVIEW_POINT.match(names[n_points]):
+        n_points += 1
+    pairs = [_PREVIEW_POINT.match(n) for n in names[:n_points]]
+    try:
+        d = tuple(float(m.group(1)) for m in pairs[::2])
+    except ValueError:
+        d = ()
+    extras = tuple(names[n_points + len(PREVIEW_CORE_NAMES):])
+    ok = (n_points >= 2 and n_points % 2 == 0 and all(np.isfinite(d)) and d[0] > 0
+          and all(b > a for a, b in zip(d, d[1:]))
+          and tuple(names[:n_points]) == preview_names(d)[:n_points]
+          and tuple(names[n_points:n_points + len(PREVIEW_CORE_NAMES)]) == PREVIEW_CORE_NAMES
+          and set(extras) <= set(DISTURBANCE_NAMES)
+          and list(extras) == sorted(set(extras), key=DISTURBANCE_NAMES.index))
+    if not ok:
+        raise ValueError(
+            "a preview observation's names must be preview_<d>L_x_L, preview_<d>L_y_L for "
+            f"increasing distances d > 0, then {PREVIEW_CORE_NAMES}, then any of "
+            f"{DISTURBANCE_NAMES} once each in that order, got {tuple(names)}")
+    return d
 
 
 @dataclass(frozen=True)
@@ -67,24 +129,31 @@ CALM = Disturbance()
 
 @dataclass(frozen=True)
 class ObservationSpec:
-    """Observation definition: component names (fixed order) and the divisor of each."""
+    """Observation definition: kind, component names (fixed order) and the divisor of each.
+
+    ``kind``: ``paper`` (the paper's four + EXTRA_NAMES) or ``preview`` (the path ahead, see
+    the module doc; ``window_L`` = (back, ahead) [L] is its progress search window).
+    """
 
     scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     names: tuple[str, ...] = OBSERVATION_NAMES
+    kind: str = "paper"
+    window_L: tuple[float, float] = (DEFAULT_WINDOW_BACK_L, DEFAULT_WINDOW_AHEAD_L)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "scale", tuple(float(s) for s in self.scale))
         object.__setattr__(self, "names", tuple(self.names))
-        n0 = len(OBSERVATION_NAMES)
-        unknown = [n for n in self.names if n not in OBSERVATION_NAMES + EXTRA_NAMES]
-        if unknown:
-            raise ValueError(f"observation names: unknown component(s) {unknown}; known: "
-                             f"{list(OBSERVATION_NAMES + EXTRA_NAMES)}")
-        extras = self.names[n0:]
-        if (self.names[:n0] != OBSERVATION_NAMES
-                or list(extras) != sorted(set(extras), key=EXTRA_NAMES.index)):
-            raise ValueError(f"observation names must be {OBSERVATION_NAMES} followed by any of "
-                             f"{EXTRA_NAMES} once each in that order, got {self.names}")
+        object.__setattr__(self, "window_L", tuple(float(w) for w in self.window_L))
+        if self.kind not in KINDS:
+            raise ValueError(f"observation kind: unknown {self.kind!r}; known: {list(KINDS)}")
+        if self.kind == "preview":
+            object.__setattr__(self, "_distances", preview_distances_from_names(self.names))
+            if len(self.window_L) != 2:
+                raise ValueError(f"window_L needs (back, ahead) [L], got {self.window_L}")
+            check_window(*self.window_L)
+        else:
+            _check_paper_names(self.names)
+            object.__setattr__(self, "_distances", ())
         if len(self.scale) != len(self.names) or not all(
                 np.isfinite(s) and s > 0 for s in self.scale):
             raise ValueError(f"scale needs {len(self.names)} positive entries, got {self.scale}")
@@ -100,10 +169,25 @@ class ObservationSpec:
 
     @property
     def extras(self) -> tuple[str, ...]:
-        """The optional components beyond the paper's four."""
+        """The optional components beyond the kind's fixed ones."""
+        if self.kind == "preview":
+            return self.names[2 * len(self._distances) + len(PREVIEW_CORE_NAMES):]
         return self.names[len(OBSERVATION_NAMES):]
 
+    @property
+    def preview_distances_L(self) -> tuple[float, ...]:
+        """The preview distances [L] (empty for the paper kind), read from the names."""
+        return self._distances
+
     def to_dict(self) -> dict[str, Any]:
+        if self.kind == "preview":
+            return {"kind": "preview", "names": list(self.names), "scale": list(self.scale),
+                    "window_L": list(self.window_L),
+                    "definition": "obs[i] = raw[i] / scale[i]; raw = the path ahead in the "
+                                  "body frame, the signed error to the polyline, u, v, r', "
+                                  "rudder angle, last command (+ onboard disturbance) "
+                                  "(kcs_drl_agent.observation, units in the names), progress "
+                                  "from kcs_guidance.progress.PathProgress"}
         return {"names": list(self.names), "scale": list(self.scale),
                 "definition": "obs[i] = raw[i] / scale[i]; raw = [d_c (L), chi_e (rad), "
                               "d_wp (L), r' (nd)] (paper eq. 4) + optional extras "
@@ -112,7 +196,25 @@ class ObservationSpec:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "ObservationSpec":
-        return cls(scale=tuple(d["scale"]), names=tuple(d["names"]))
+        kind = d.get("kind", "paper")
+        if kind == "preview":
+            return cls(scale=tuple(d["scale"]), names=tuple(d["names"]), kind=kind,
+                       window_L=tuple(d["window_L"]))
+        return cls(scale=tuple(d["scale"]), names=tuple(d["names"]), kind=kind)
+
+
+def _check_paper_names(names: tuple[str, ...]) -> None:
+    """ValueError naming the problem unless ``names`` is the paper's four + extras in order."""
+    n0 = len(OBSERVATION_NAMES)
+    unknown = [n for n in names if n not in OBSERVATION_NAMES + EXTRA_NAMES]
+    if unknown:
+        raise ValueError(f"observation names: unknown component(s) {unknown}; known: "
+                         f"{list(OBSERVATION_NAMES + EXTRA_NAMES)}")
+    extras = names[n0:]
+    if names[:n0] != OBSERVATION_NAMES or list(extras) != sorted(set(extras),
+                                                                 key=EXTRA_NAMES.index):
+        raise ValueError(f"observation names must be {OBSERVATION_NAMES} followed by any of "
+                         f"{EXTRA_NAMES} once each in that order, got {names}")
 
 
 def build_observation(cross_track_error_L, course_error_rad, distance_to_waypoint_L,
@@ -226,14 +328,20 @@ def extra_values_batch(spec: ObservationSpec, manager: BatchedWaypointManager,
             out.append(states_nd[:, DELTA].copy())
         else:                       # the onboard wind / current: the scalar formula per ship
             if onboard is None:
-                each = ([disturbance] * len(states_nd) if isinstance(disturbance, Disturbance)
-                        else disturbance)
-                onboard = np.array([onboard_disturbance(s, d) for s, d in zip(states_nd, each)])
-                onboard = onboard.reshape(len(states_nd), 4)
-            j = ("relative_wind_u_nd", "relative_wind_v_nd", "current_u_nd",
-                 "current_v_nd").index(name)
-            out.append(onboard[:, j])
+                onboard = onboard_disturbance_batch(states_nd, disturbance)
+            out.append(onboard[:, DISTURBANCE_NAMES.index(name)])
     return out
+
+
+def onboard_disturbance_batch(states_nd: np.ndarray,
+                              disturbance: Union[Disturbance, Sequence[Disturbance]]
+                              ) -> np.ndarray:
+    """(R, 4) rows of :func:`onboard_disturbance` (the scalar formula per ship);
+    ``disturbance``: one for every ship, or one per row."""
+    each = ([disturbance] * len(states_nd) if isinstance(disturbance, Disturbance)
+            else disturbance)
+    onboard = np.array([onboard_disturbance(s, d) for s, d in zip(states_nd, each)])
+    return onboard.reshape(len(states_nd), 4)
 
 
 def observe_batch(manager: BatchedWaypointManager, states_nd: np.ndarray, spec: ObservationSpec,
@@ -257,3 +365,45 @@ def observe_batch(manager: BatchedWaypointManager, states_nd: np.ndarray, spec: 
     obs = build_observation(err["cross_track_error_L"], chi_e, err["distance_to_waypoint_L"],
                             s[:, R], spec, *extras)
     return obs, err, chi_e
+
+
+def observe_preview_batch(progress: PathProgress, states_nd: np.ndarray, spec: ObservationSpec,
+                          last_command_rad: np.ndarray, rows: Optional[np.ndarray] = None,
+                          disturbance: Union[Disturbance, Sequence[Disturbance]] = CALM
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Preview observation (module doc) of the ships ``rows`` (default all) of ``progress``.
+
+    Advances their progress at the positions of ``states_nd`` (R, STATE_SIZE) and returns
+    (obs float32 (R, spec.size), progress s (R,) [L], signed error e (R,) [L]).
+    ``last_command_rad`` (R,): the command held over the step just made.
+    """
+    if spec.kind != "preview":
+        raise ValueError(f"observe_preview_batch needs a preview observation, got {spec.kind!r}")
+    s = np.asarray(states_nd, dtype=float)
+    if s.ndim != 2 or s.shape[1] != STATE_SIZE:
+        raise ValueError(f"states_nd must have shape (n, {STATE_SIZE}), got {s.shape}")
+    rows = np.arange(progress.n) if rows is None else np.asarray(rows, dtype=np.int64)
+    prog_s, e, _ = progress.update(rows, s[:, X], s[:, Y])
+    pts = progress.points_ahead(rows, np.asarray(spec.preview_distances_L))      # (R, P, 2)
+    dn = pts[..., 0] - s[:, X, None]
+    de = pts[..., 1] - s[:, Y, None]
+    c, sn = np.cos(s[:, PSI])[:, None], np.sin(s[:, PSI])[:, None]
+    body = np.stack((dn * c + de * sn, -dn * sn + de * c), axis=-1)             # (R, P, 2)
+    cols = [body.reshape(len(rows), -1), e[:, None], s[:, [U, V, R, DELTA]],
+            np.asarray(last_command_rad, dtype=float).reshape(-1, 1)]
+    if spec.extras:
+        onboard = onboard_disturbance_batch(s, disturbance)
+        cols.append(onboard[:, [DISTURBANCE_NAMES.index(n) for n in spec.extras]])
+    raw = np.concatenate(cols, axis=1)
+    return (raw / spec.scale_array).astype(np.float32), prog_s, e
+
+
+def observe_preview(progress: PathProgress, state_nd: np.ndarray, spec: ObservationSpec,
+                    last_command_rad: float, disturbance: Disturbance = CALM
+                    ) -> tuple[np.ndarray, float, float]:
+    """:func:`observe_preview_batch` for a one-ship ``progress`` (the controller's path):
+    (obs float32 (spec.size,), progress s [L], signed error e [L])."""
+    s = check_state_nd(state_nd)
+    obs, prog_s, e = observe_preview_batch(progress, s.reshape(1, -1), spec,
+                                           np.array([last_command_rad]), None, disturbance)
+    return obs[0], float(prog_s[0]), float(e[0])
