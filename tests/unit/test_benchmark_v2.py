@@ -74,6 +74,8 @@ def test_no_moonshot_without_the_nmpc_or_a_required_condition_or_three_seeds():
     assert "lacks the protocol's conditions bft8" in v2.verdict_lines(v)[0]
     two = [r for r in rows if r["controller"] != "x_s2"]
     assert not v2.verdicts(two, cost, ["calm", "wind"])["moonshot"]["moonshot"]
+    no_reference = [r for r in rows if r["controller"] != "pd_tuned"]    # no ratios at all
+    assert not v2.verdicts(no_reference, cost, ["calm", "wind"])["moonshot"]["moonshot"]
 
 
 def test_nmpc_target_half_of_pd_tuned_on_sharp_corners_and_u_turns_at_no_more_rudder():

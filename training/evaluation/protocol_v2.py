@@ -88,7 +88,8 @@ def add_ratios(rows: list[dict[str, Any]], reference: str = REFERENCE) -> None:
 
 def best_classical(cond_rows: list[dict[str, Any]]) -> Optional[dict[str, Any]]:
     """The row of :data:`CLASSICAL` with the lowest geometric mean (ties: the first)."""
-    rows = [r for name in CLASSICAL for r in cond_rows if r["controller"] == name]
+    rows = [r for name in CLASSICAL for r in cond_rows if r["controller"] == name
+            and r.get("v2")]
     return min(rows, key=lambda r: r["v2"]["gm_rms_ratio"]) if rows else None
 
 
