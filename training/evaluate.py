@@ -1,9 +1,12 @@
 """Evaluate PD-ILOS ("pd"), tuned PD-ILOS ("pd_tuned") and DDPG ("ddpg") on the paper's cases.
 
     python -m training.evaluate [--json] [--policy PATH] [--pd-tuned PD_TUNED_YAML]
-        [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich]] [--write-metadata]
-        [--rich-policy PATH] [--test-paths 20] [--scenario-files A.yaml B.yaml ...]
+        [--episodes 200] [--controllers pd pd_tuned ddpg [ddpg_rich] [pd_wheelover]]
+        [--write-metadata] [--rich-policy PATH] [--test-paths 20] [--scenario-files A.yaml B.yaml ...]
         [--sea-states NAME... | none] [--sea-plot PNG] [--no-faults]
+
+``pd_wheelover`` (optional, in ``--controllers``): PD-ILOS passing each waypoint at its
+wheel-over distance, tuned on the validation paths (training/configs/pd_wheelover.yaml).
 
 In-process (``kcs_guidance.runner.run_closed_loop``, metrics of ``kcs_guidance.metrics``):
 quadrant_1..quadrant_4 (single waypoints, calm), ellipse and eight, calm and wind (the wind
@@ -58,6 +61,7 @@ from training.evaluation.validation import mdp_success_rate, random_paths, run_p
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PD_TUNED = REPO_ROOT / "training" / "configs" / "pd_tuned.yaml"
+DEFAULT_PD_WHEELOVER = REPO_ROOT / "training" / "configs" / "pd_wheelover.yaml"
 CASES = ([(f"quadrant_{q}", "calm", f"quadrant_{q}") for q in (1, 2, 3, 4)]
          + [(p, w, f"{p}_{w}") for p in ("ellipse", "eight") for w in ("calm", "wind")])
 METRIC_KEYS = ("completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
@@ -77,6 +81,15 @@ def load_pd_tuned(path: str | Path) -> PDILOSConfig:
                          "python -m training.tune_pd first") from exc
 
 
+def named_pd(cfg: PDILOSConfig, name: str):
+    """Zero-argument factory of a PD-ILOS controller with ``cfg``, reporting as ``name``."""
+    def make():
+        c = PDILOSController(cfg)
+        c.name = name
+        return c
+    return make
+
+
 def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[str],
                    rich_policy: Optional[str] = None):
     """name -> zero-argument factory of a fresh controller."""
@@ -84,13 +97,9 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
     if "pd" in names:
         out["pd"] = PDILOSController
     if "pd_tuned" in names:
-        cfg = load_pd_tuned(pd_tuned or DEFAULT_PD_TUNED)
-
-        def _tuned():
-            c = PDILOSController(cfg)
-            c.name = "pd_tuned"
-            return c
-        out["pd_tuned"] = _tuned
+        out["pd_tuned"] = named_pd(load_pd_tuned(pd_tuned or DEFAULT_PD_TUNED), "pd_tuned")
+    if "pd_wheelover" in names:
+        out["pd_wheelover"] = named_pd(load_pd_tuned(DEFAULT_PD_WHEELOVER), "pd_wheelover")
     if "ddpg" in names:
         proto = DDPGController.from_file(policy)
         out["ddpg"] = lambda: DDPGController(proto.actor, proto.spec, proto.metadata)
@@ -179,7 +188,7 @@ def ratios(cases: list[dict]) -> dict[str, Any]:
     for path in ("ellipse", "eight"):
         for wind in ("calm", "wind"):
             for a, b in (("ddpg", "pd"), ("pd_tuned", "pd"), ("ddpg", "pd_tuned"),
-                         ("ddpg_rich", "pd_tuned")):
+                         ("ddpg_rich", "pd_tuned"), ("pd_wheelover", "pd_tuned")):
                 ca, cb = idx.get((path, wind, a)), idx.get((path, wind, b))
                 if ca and cb and ca["rms_cte_L"] and cb["rms_cte_L"]:
                     ratio = ca["rms_cte_L"] / cb["rms_cte_L"]

@@ -12,7 +12,9 @@ PD-ILOS (paper Sec. 6.1): waypoint manager -> ILOS (Fossen 2021, Ch. 12) -> PD (
 eq. 8). ``ILOSGuidance`` is the guidance half (the ILOS node runs it), ``PDHeadingController``
 the autopilot half (the PD node runs it); ``PDILOSController`` chains the two in-process.
 Defaults are the paper's: Kp 2.5, Kd 4.0, lookahead 2 L, integral gain 0.05, control period
-0.3; the switching radius (2 L) is ours, the paper does not give it.
+0.3; the switching radius (2 L) is ours, the paper does not give it. ``switching_rule``
+"wheel_over" (ours) passes each waypoint at its wheel-over distance instead
+(``kcs_guidance.waypoints``, ``kcs_guidance.wheelover``): the ``pd_wheelover`` controller.
 """
 
 import math
@@ -24,7 +26,9 @@ import numpy as np
 from kcs_guidance.ilos import ILOS, KAPPA, LOOKAHEAD_L, MAX_INTEGRAL_ANGLE_RAD
 from kcs_guidance.pd import KD, KP, PDHeadingController, command_at_limit
 from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIUS_L,
+                                    DEFAULT_WHEEL_OVER_RUDDER_DEG, SWITCHING_RULES,
                                     PathErrors, WaypointManager, course_over_ground_rad)
+from kcs_guidance.wheelover import DEFAULT_WHEEL_OVER_LAG_L
 from kcs_sim.constants import RUDDER_LIMIT_RAD
 from kcs_sim.model import PSI, R, U, V, X, Y
 from kcs_common.state import check_state_nd
@@ -56,7 +60,10 @@ class PDILOSConfig:
     kp [-], kd [-] (paper eq. 8, non-dimensional); lookahead_L = Delta [L]; kappa = integral
     gain [-] (Ki = kappa / Delta); switch_radius_L [L] (ours: = lookahead); final_radius_L [L]
     (paper's 0.5 L success region); rudder_limit_rad; control_period_nd [L/U_des];
-    max_integral_angle_rad (ILOS anti-windup clamp, ours).
+    max_integral_angle_rad (ILOS anti-windup clamp, ours); switching_rule ("acceptance": the
+    circle or the normal; "wheel_over": the wheel-over distance, ours), wheel_over_rudder_deg
+    [deg] (the rudder whose steady turning radius R enters R tan(theta/2)) and
+    wheel_over_lag_L [L] (the lag allowance), used by "wheel_over" only.
     """
 
     kp: float = KP
@@ -68,6 +75,9 @@ class PDILOSConfig:
     rudder_limit_rad: float = RUDDER_LIMIT_RAD
     control_period_nd: float = CONTROL_PERIOD_ND
     max_integral_angle_rad: float = MAX_INTEGRAL_ANGLE_RAD
+    switching_rule: str = SWITCHING_RULES[0]
+    wheel_over_rudder_deg: float = DEFAULT_WHEEL_OVER_RUDDER_DEG
+    wheel_over_lag_L: float = DEFAULT_WHEEL_OVER_LAG_L
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.control_period_nd) and self.control_period_nd > 0.0):
@@ -76,9 +86,14 @@ class PDILOSConfig:
         # the component classes check the rest; build them once to fail at construction
         PDHeadingController(self.kp, self.kd, self.rudder_limit_rad)
         ILOS(self.lookahead_L, self.kappa, self.max_integral_angle_rad)
-        WaypointManager(self.switch_radius_L, self.final_radius_L)
+        self.make_waypoint_manager()
 
-    def to_dict(self) -> Dict[str, float]:
+    def make_waypoint_manager(self) -> WaypointManager:
+        """A fresh waypoint manager with this config's switching rule and radii."""
+        return WaypointManager(self.switch_radius_L, self.final_radius_L, self.switching_rule,
+                               self.wheel_over_rudder_deg, self.wheel_over_lag_L)
+
+    def to_dict(self) -> Dict[str, Any]:
         """Plain dict of the parameters (for logs and JSON)."""
         return asdict(self)
 
@@ -106,7 +121,7 @@ class ILOSGuidance:
     def __init__(self, config: Optional[PDILOSConfig] = None) -> None:
         cfg = config if config is not None else PDILOSConfig()
         self.config = cfg
-        self.waypoints = WaypointManager(cfg.switch_radius_L, cfg.final_radius_L)
+        self.waypoints = cfg.make_waypoint_manager()
         self.ilos = ILOS(cfg.lookahead_L, cfg.kappa, cfg.max_integral_angle_rad)
 
     def reset(self, waypoints_L: np.ndarray, start_xy_L: np.ndarray) -> None:
@@ -117,12 +132,16 @@ class ILOSGuidance:
     def retune(self, config: PDILOSConfig) -> None:
         """New ILOS gains (lookahead, kappa, integral clamp) from ``config``; the path, the
         active waypoint and the integral (clamped to the new limit) are kept. The switching
-        radii are not changed (a path was checked against them)."""
+        rule and radii are not changed (a path was checked and set up with them)."""
         y_int_L = self.ilos.y_int_L
         self.ilos = ILOS(config.lookahead_L, config.kappa, config.max_integral_angle_rad)
         self.ilos.reset(y_int_L)
-        self.config = replace(config, switch_radius_L=self.config.switch_radius_L,
-                              final_radius_L=self.config.final_radius_L)
+        old = self.config
+        self.config = replace(config, switch_radius_L=old.switch_radius_L,
+                              final_radius_L=old.final_radius_L,
+                              switching_rule=old.switching_rule,
+                              wheel_over_rudder_deg=old.wheel_over_rudder_deg,
+                              wheel_over_lag_L=old.wheel_over_lag_L)
 
     @property
     def finished(self) -> bool:

@@ -8,7 +8,9 @@ the active waypoint, waypoint index, integral state, finished. The arithmetic is
 so a lockstep ROS run equals the in-process run. An invalid path message is refused with a
 warning and the previous path is kept; a non-finite state produces no output.
 `ros2 param set` on lookahead_L, integral_gain, control_period_s, rudder_limit_deg applies at
-the next state (path, waypoint and integral kept); the radii are read-only.
+the next state (path, waypoint and integral kept); the radii and the switching rule with its
+wheel-over settings are read-only (``switching_rule:=wheel_over`` passes each waypoint at its
+wheel-over distance R tan(theta/2) + lag, ``kcs_guidance.wheelover``).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from rclpy.node import Node
 from kcs_guidance.controllers import CONTROL_PERIOD_ND, ILOSGuidance, PDILOSConfig
 from kcs_guidance.path_messages import receive_path
 from kcs_guidance.pd import command_at_limit
+from kcs_guidance.waypoints import SWITCHING_RULES
 from kcs_sim import constants as c
 from kcs_common import messages as m
 from kcs_common.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSpec,
@@ -40,6 +43,18 @@ PARAMS = [
     ParamSpec('final_radius_L', _DEFAULTS.final_radius_L,
               'Circle of acceptance of the last waypoint [L] (read-only)', 0.01, 100.0,
               read_only=True),
+    ParamSpec('switching_rule', _DEFAULTS.switching_rule,
+              'Waypoint switching: "acceptance" (circle of acceptance or passing the normal) or '
+              '"wheel_over" (at the wheel-over distance R tan(theta/2) + lag before each '
+              'waypoint; switch_radius_L unused) (read-only)', choices=SWITCHING_RULES,
+              read_only=True),
+    ParamSpec('wheel_over_rudder_deg', _DEFAULTS.wheel_over_rudder_deg,
+              'Rudder angle whose steady turning radius R (the MMG model) sets the wheel-over '
+              'distance; smaller = wider turn, earlier switch [deg] (read-only)', 0.1, 35.0,
+              read_only=True),
+    ParamSpec('wheel_over_lag_L', _DEFAULTS.wheel_over_lag_L,
+              'Lag allowance U t_lag added to the wheel-over distance [L] (read-only)', 0.0,
+              100.0, read_only=True),
     ParamSpec('control_period_s', CONTROL_PERIOD_ND * c.TIME_SCALE_S,
               'Integration step of the ILOS integral; equals the simulator step_period_s [s]',
               0.01, 600.0),
@@ -70,7 +85,8 @@ class ILOSNode(Node):
         self._warn = ThrottledWarnings(self.get_logger())
         self.get_logger().info(
             f"ilos up: lookahead {p['lookahead_L']} L, integral gain {p['integral_gain']}, "
-            f"switch radius {p['switch_radius_L']} L; waiting for {m.TOPIC_PATH}")
+            f"switching {p['switching_rule']}, switch radius {p['switch_radius_L']} L; "
+            f"waiting for {m.TOPIC_PATH}")
 
     def _config_problem(self, values: dict) -> Optional[str]:
         try:
@@ -93,7 +109,10 @@ class ILOSNode(Node):
         return PDILOSConfig(lookahead_L=p['lookahead_L'], kappa=p['integral_gain'],
                            switch_radius_L=p['switch_radius_L'],
                            final_radius_L=p['final_radius_L'],
-                           rudder_limit_rad=math.radians(p['rudder_limit_deg']))
+                           rudder_limit_rad=math.radians(p['rudder_limit_deg']),
+                           switching_rule=p['switching_rule'],
+                           wheel_over_rudder_deg=p['wheel_over_rudder_deg'],
+                           wheel_over_lag_L=p['wheel_over_lag_L'])
 
     def _on_path(self, msg: WaypointPath) -> None:
         def make(start, wp) -> ILOSGuidance:

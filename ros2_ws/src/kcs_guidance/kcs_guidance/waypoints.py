@@ -20,6 +20,15 @@ The circle lets the ship start its turn before the corner (the lookahead guidanc
 next segment early to avoid overshoot); the normal test guarantees that a waypoint missed by
 more than R is still passed, so the ship never circles back to chase it. Reaching the last
 waypoint sets ``finished``; the errors then stay those of the last segment.
+
+Switching rule "wheel_over" (``WaypointManager(switching_rule="wheel_over")``, the scalar
+manager only; ``BatchedWaypointManager`` keeps the rule above): an intermediate waypoint p_k
+is passed when the along-track distance still to go, |p_k - p_{k-1}| - x_e, falls to its
+wheel-over distance d_wo = R tan(theta_k / 2) + lag (``kcs_guidance.wheelover``, eq. (1);
+theta_k the heading change at p_k, R the model's steady turning radius at
+``wheel_over_rudder_deg``), whatever the ship's lateral offset; passing the normal is the
+case d_wo = 0. The last waypoint keeps the circle ``final_radius_L`` and the normal test;
+``switch_radius_L`` is not used.
 """
 
 import math
@@ -29,12 +38,19 @@ from typing import Optional, Sequence
 import numpy as np
 
 from kcs_guidance.paths import MIN_SEGMENT_L, PathError, validate_waypoints
+from kcs_guidance.wheelover import (DEFAULT_WHEEL_OVER_LAG_L, check_rudder_deg,
+                                    switch_distances_L)
 from kcs_common.angles import ssa
 
 #: Default circle of acceptance for intermediate waypoints [L]: one lookahead distance (2 L).
 DEFAULT_SWITCH_RADIUS_L = 2.0
 #: Default circle of acceptance for the last waypoint [L]: the paper's success region (0.5 L).
 DEFAULT_FINAL_RADIUS_L = 0.5
+#: Switching rules of :class:`WaypointManager`; the first is the default.
+SWITCHING_RULES = ("acceptance", "wheel_over")
+#: Default rudder angle whose steady turning radius sets the wheel-over distance [deg]: the
+#: rudder limit (35 deg).
+DEFAULT_WHEEL_OVER_RUDDER_DEG = 35.0
 
 
 @dataclass(frozen=True)
@@ -116,20 +132,38 @@ def _segment_geometry(vertices: np.ndarray, switch_radius_L: float, final_radius
 
 
 class WaypointManager:
-    """Active segment, switching (circle of acceptance OR passing the normal) and errors.
+    """Active segment, switching (circle of acceptance OR passing the normal, or the
+    wheel-over rule) and errors.
 
     Explicit state: the waypoints, the start, the active index and the finished flag, set by
-    ``reset`` and advanced only by ``update``.
+    ``reset`` and advanced only by ``update``. ``switching_rule`` is one of SWITCHING_RULES;
+    ``wheel_over_rudder_deg`` [deg] in (0, 35] and ``wheel_over_lag_L`` [L] >= 0 set the
+    wheel-over distances (used by "wheel_over" only).
     """
 
     def __init__(self, switch_radius_L: float = DEFAULT_SWITCH_RADIUS_L,
-                 final_radius_L: float = DEFAULT_FINAL_RADIUS_L) -> None:
+                 final_radius_L: float = DEFAULT_FINAL_RADIUS_L,
+                 switching_rule: str = SWITCHING_RULES[0],
+                 wheel_over_rudder_deg: float = DEFAULT_WHEEL_OVER_RUDDER_DEG,
+                 wheel_over_lag_L: float = DEFAULT_WHEEL_OVER_LAG_L) -> None:
         for name, v in (("switch_radius_L", switch_radius_L), ("final_radius_L", final_radius_L)):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+        if switching_rule not in SWITCHING_RULES:
+            raise ValueError(f"switching_rule must be one of {list(SWITCHING_RULES)}, got "
+                             f"{switching_rule!r}")
+        check_rudder_deg(wheel_over_rudder_deg)
+        if not (isinstance(wheel_over_lag_L, (int, float)) and math.isfinite(wheel_over_lag_L)
+                and wheel_over_lag_L >= 0.0):
+            raise ValueError(f"wheel_over_lag_L must be finite and >= 0, got "
+                             f"{wheel_over_lag_L!r}")
         self.switch_radius_L = float(switch_radius_L)
         self.final_radius_L = float(final_radius_L)
+        self.switching_rule = switching_rule
+        self.wheel_over_rudder_deg = float(wheel_over_rudder_deg)
+        self.wheel_over_lag_L = float(wheel_over_lag_L)
         self._vertices = np.zeros((0, 2))
+        self._wheel_over_L = np.zeros(0)
         self._k = 0
         self._finished = False
 
@@ -139,10 +173,20 @@ class WaypointManager:
 
         Raises ``PathError`` for an invalid path and ``ValueError`` when a segment is not longer
         than its waypoint's circle of acceptance (the circle would already hold the previous
-        waypoint; Fossen's feasibility criterion R < segment length).
+        waypoint; Fossen's feasibility criterion R < segment length). Under "wheel_over" the
+        intermediate circles are not used (radius 0) and the wheel-over distances are set.
         """
+        wheel_over = self.switching_rule == "wheel_over"
+        switch_radius_L = self.final_radius_L if wheel_over else self.switch_radius_L
         self._vertices, self._angle, self._length, self._radius = path_geometry(
-            waypoints_L, start_xy_L, self.switch_radius_L, self.final_radius_L)
+            waypoints_L, start_xy_L, switch_radius_L, self.final_radius_L)
+        # x_e >= length - 0.0 is the normal test itself, so "acceptance" is unchanged
+        self._wheel_over_L = np.zeros(len(self._length))
+        if wheel_over:
+            self._radius[:-1] = 0.0
+            self._wheel_over_L = switch_distances_L(self._angle, self._length,
+                                                    self.wheel_over_rudder_deg,
+                                                    self.wheel_over_lag_L)
         self._k = 0
         self._finished = False
 
@@ -181,6 +225,12 @@ class WaypointManager:
         """Path-tangential angle pi_p of the active segment [rad]."""
         return float(self._angle[self._k])
 
+    @property
+    def wheel_over_distances_L(self) -> np.ndarray:
+        """Distance before each waypoint at which it is passed along-track (M,) [L]: the
+        wheel-over distances under "wheel_over", 0 (the normal) under "acceptance"."""
+        return self._wheel_over_L.copy()
+
     # ---------------------------------------------------------------- geometry
     def _errors(self, k: int, x_L: float, y_L: float):
         x0, y0 = self._vertices[k]
@@ -207,7 +257,7 @@ class WaypointManager:
         x_e, y_e, dist = self._errors(self._k, x_L, y_L)
         while not self._finished:
             k = self._k
-            if not (dist <= self._radius[k] or x_e >= self._length[k]):
+            if not (dist <= self._radius[k] or x_e >= self._length[k] - self._wheel_over_L[k]):
                 break
             if k == self.n_waypoints - 1:
                 self._finished = True
