@@ -4,14 +4,13 @@
     python tools/learner_fingerprints.py --out /tmp/after.json       # at the new one
     python tools/learner_fingerprints.py --compare /tmp/before.json /tmp/after.json
 
-For DDPG, TD3 and SAC at K = 1 and 3 seeds, with both tanh kernels: 1 200 updates on a fixed
-replay buffer, then one exploring act; and a 20 000-step Trainer run of the shipped config per
-kernel. Records sha256 prefixes of every seed's weights, targets and Adam moments
-(``seed_state``), of the actions, and the logged statistics. About 30 s on 2 cores.
+For DDPG, TD3 and SAC at K = 1 and 3 seeds: 1 200 updates on a fixed replay buffer, then one
+exploring act; and a 20 000-step Trainer run of the shipped config. Records sha256 prefixes of
+every seed's weights, targets and Adam moments (``seed_state``), of the actions, and the
+logged statistics. About 15 s on 2 cores.
 
-Bits depend on the processor (torch's CPU capability) and torch's version, so compare two files
-made on one machine only. Used on 2026-12-22 for the update rewrite of c0fb74f / cf5a279:
-14 of 14 fingerprints equal to d3cdc3c on an AMD EPYC (AVX2).
+Bits depend on the torch build and the processor its kernels dispatch to, so compare two
+files made on one machine with one torch only.
 """
 
 from __future__ import annotations
@@ -35,9 +34,9 @@ def _sha(t: torch.Tensor) -> str:
     return hashlib.sha256(t.contiguous().numpy().tobytes()).hexdigest()[:16]
 
 
-def learner_case(algorithm: str, kernel: str, seeds: list[int], updates: int = 1200) -> dict:
+def learner_case(algorithm: str, seeds: list[int], updates: int = 1200) -> dict:
     """One learner on a fixed random replay buffer: states after ``updates`` gradient steps."""
-    lrn = make_learner(algorithm, 18, DDPGConfig(tanh_kernel=kernel), seeds=seeds)
+    lrn = make_learner(algorithm, 18, DDPGConfig(), seeds=seeds)
     g = torch.Generator().manual_seed(123)
     k, n = len(seeds), 3000
     for _ in range(3):
@@ -55,10 +54,9 @@ def learner_case(algorithm: str, kernel: str, seeds: list[int], updates: int = 1
             "pre": _sha(pre), "stats": stats}
 
 
-def trainer_case(kernel: str, steps: int = 20_000) -> dict:
+def trainer_case(steps: int = 20_000) -> dict:
     """The shipped config's Trainer (environment, acting, replay, updates) for ``steps``."""
     cfg = load_config(REPO_ROOT / "training/configs/ddpg_paper.yaml")
-    cfg.ddpg.tanh_kernel = kernel
     cfg.total_steps = steps
     cfg.validation.start_after_steps = 10 * steps + 1
     cfg.checkpoint_interval_steps = 0
@@ -76,11 +74,10 @@ def trainer_case(kernel: str, steps: int = 20_000) -> dict:
 def fingerprints() -> dict:
     torch.set_num_threads(1)
     out = {}
-    for kernel in ("torch", "sigmoid"):
-        for algorithm in ("ddpg", "td3", "sac"):
-            for seeds in ([0], [0, 1, 2]):
-                out[f"{algorithm}/{kernel}/K{len(seeds)}"] = learner_case(algorithm, kernel, seeds)
-        out[f"trainer/{kernel}"] = trainer_case(kernel)
+    for algorithm in ("ddpg", "td3", "sac"):
+        for seeds in ([0], [0, 1, 2]):
+            out[f"{algorithm}/K{len(seeds)}"] = learner_case(algorithm, seeds)
+    out["trainer"] = trainer_case()
     return out
 
 

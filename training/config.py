@@ -23,7 +23,6 @@ from kcs_common.config_io import ConfigError, read_yaml_file, validate
 
 from training.learners.twin_critic import SACConfig, TD3Config
 from training.learners.ddpg import DDPGConfig
-from training.learners.stacked import resolve_tanh_kernel
 from training.envs.paper_mdp import EnvConfig
 
 
@@ -98,16 +97,6 @@ class TrainConfig:
         if self.algorithm not in ("ddpg", "td3", "sac"):
             raise ValueError(f"algorithm: unknown algorithm {self.algorithm!r} "
                              "(one of ddpg, td3, sac)")
-
-    def on_this_machine(self) -> "TrainConfig":
-        """This config with ``ddpg.tanh_kernel: auto`` resolved to the kernel this processor
-        runs ('torch' or 'sigmoid', :func:`training.learners.stacked.resolve_tanh_kernel`): what a run
-        folder and a checkpoint record, so that a resume on another kind of processor is
-        refused instead of silently changing the arithmetic."""
-        kernel = resolve_tanh_kernel(self.ddpg.tanh_kernel)
-        if kernel == self.ddpg.tanh_kernel:
-            return self
-        return dataclasses.replace(self, ddpg=dataclasses.replace(self.ddpg, tanh_kernel=kernel))
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -175,7 +175,8 @@ def single_waypoint_success(ctrl: DDPGController, episodes: int) -> dict[str, fl
     import dataclasses
 
     from training.config import config_from_dict
-    env_cfg = config_from_dict(ctrl.metadata.get("config", {})).env
+    # the env section only: the policy's other sections may hold keys of an older learner
+    env_cfg = config_from_dict({"env": ctrl.metadata.get("config", {}).get("env", {})}).env
     env_cfg = dataclasses.replace(env_cfg, episode_waypoints=1, max_steps=160,
                                   cross_track_penalty=0.0, distance_reward_to="waypoint")
     return mdp_success_rate(ctrl.actor, env_cfg, episodes, seed=RANDOM_EPISODES_SEED)

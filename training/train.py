@@ -4,11 +4,18 @@ paper's), or TD3 / SAC with the config's ``algorithm: td3 | sac`` (training/lear
     python -m training.train --config training/configs/ddpg_paper.yaml [--seed 1]
         [--run-dir training/runs/<name>_s<seed>] [--resume] [--total-steps N] [--no-progress]
 
-Writes into the run folder: ``config.yaml`` (the resolved config), ``log.csv`` (one row per
-``log_interval_steps``), ``train.log`` (events: validation, lock warnings, stop reasons),
-``returns_loss.png`` (the paper's Fig. 2: episode returns and losses), ``checkpoint.pt``
-(latest full state for ``--resume``; large, not for the repository), ``policy_final.*`` and
-``policy_best.*`` (actor weights, safetensors + JSON) and ``summary.json``.
+Writes into the run folder (by default under training/runs/, which git ignores: a policy is
+shipped with ``python -m training.ship_policy``):
+
+- always: ``config.yaml`` (the resolved config), ``log.csv`` (one row per
+  ``log_interval_steps``), ``train.log`` (events: start, validation, lock warnings, stop
+  reasons, end), ``returns_loss.png`` (the paper's Fig. 2: episode returns and losses),
+  ``policy_final.*`` (actor weights, safetensors + JSON; not after a NaN stop) and
+  ``summary.json``;
+- from the first validation on (``validation.start_after_steps``): ``policy_best.*``, the
+  selected snapshot (and ``snapshots/`` with ``validation.keep_snapshots``);
+- with ``checkpoint_interval_steps`` > 0: ``checkpoint.pt`` (latest full state for
+  ``--resume``; large).
 
 Seeded: the same config and seed give the same weights (single torch thread, every random
 draw from seeded generators). A NaN/inf loss stops the run with a message (exit code 2).
@@ -98,9 +105,8 @@ def policy_metadata(cfg: TrainConfig, extra: Optional[dict] = None) -> dict[str,
         "controller": {"switch_radius_L": cfg.controller.switch_radius_L,
                        "final_radius_L": cfg.controller.final_radius_L},
         "config": cfg.to_dict(),
-        # what the trained bits hang on beside the config (training/README.md, "Bit for bit
-        # means on one kind of processor")
-        "numerics": numerics(cfg.ddpg.tanh_kernel),
+        # what the trained bits hang on beside the config (docs/training.md, "Reproducibility")
+        "numerics": numerics(),
         "git_commit": git_commit(),
         "git_dirty": git_dirty(),
     }
@@ -116,6 +122,25 @@ def use_one_core() -> None:
     import numba
     torch.set_num_threads(1)
     numba.set_num_threads(1)
+
+
+def validation_figures(actor: torch.nn.Module, cfg: TrainConfig,
+                       paths: Optional[Sequence[Any]] = None) -> dict[str, Any]:
+    """The deterministic ``actor`` on the MDP (success rate of ``validation.n_episodes``) and
+    on the validation paths (``paths``, default those of ``cfg.validation``): the figures
+    checkpoint selection ranks, and a shipped policy carries."""
+    v = cfg.validation
+    paths = validation_paths(v) if paths is None else paths
+    actor.eval()
+    sr = mdp_success_rate(actor, cfg.env, v.n_episodes, seed=v.seed + 1)
+    spec, c = cfg.env.observation_spec, cfg.controller
+    act = cfg.env.action_spec     # residual: the controller adds the PD-ILOS base
+    res = run_paths(lambda: DDPGController(actor, spec, None, c.switch_radius_L,
+                                           c.final_radius_L, action=act), paths)
+    return {"success_rate": sr["success_rate"], "all_completed": res["all_completed"],
+            "n_completed": res["n_completed"], "rms_cte_L": res["rms_cte_L"],
+            "max_cte_L": res["max_cte_L"], "mean_abs_rudder_deg": res["mean_abs_rudder_deg"],
+            "rudder_rate_rms_deg_s": res["rudder_rate_rms_deg_s"]}
 
 
 class CsvLog:
@@ -251,6 +276,7 @@ class SeedRun:
                           title=f"{cfg.name} seed {cfg.seed}")
         except Exception as exc:  # plotting must never lose a run
             self.log_event(env_steps, f"plot failed: {exc}")
+        self.log_event(env_steps, f"end: {self.status} after {wall_s:.1f} s")
         summary = {"status": self.status, "env_steps": env_steps, "episodes": self.episodes,
                    "wall_s": wall_s, "steps_per_s": (env_steps / wall_s if wall_s > 0 else 0.0),
                    "gradient_steps": gradient_steps, "best": self.best,
@@ -273,7 +299,7 @@ class Trainer:
                  seeds: Optional[Sequence[int]] = None,
                  run_dirs: Optional[Sequence[Path]] = None):
         use_one_core()
-        self.cfg = cfg = cfg.on_this_machine()
+        self.cfg = cfg
         self.seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
         if len(set(self.seeds)) != len(self.seeds) or not self.seeds:
             raise ValueError(f"seeds must be distinct and at least one, got {self.seeds}")
@@ -333,20 +359,9 @@ class Trainer:
     # -- validation ------------------------------------------------------------------------
     def validate(self, k: int = 0) -> dict[str, Any]:
         """Seed k's deterministic actor on the MDP and on the validation paths; selection."""
-        v = self.cfg.validation
         actor = self.learner.actor_module(k)
-        actor.eval()
-        sr = mdp_success_rate(actor, self.cfg.env, v.n_episodes, seed=v.seed + 1)
-        spec = self.cfg.env.observation_spec
-        c = self.cfg.controller
-        act = self.cfg.env.action_spec     # residual: the controller adds the PD-ILOS base
-        paths = run_paths(lambda: DDPGController(actor, spec, None, c.switch_radius_L,
-                                                 c.final_radius_L, action=act), self._val_paths)
-        res = {"env_steps": self.env_steps, "success_rate": sr["success_rate"],
-               "all_completed": paths["all_completed"], "n_completed": paths["n_completed"],
-               "rms_cte_L": paths["rms_cte_L"], "max_cte_L": paths["max_cte_L"],
-               "mean_abs_rudder_deg": paths["mean_abs_rudder_deg"],
-               "rudder_rate_rms_deg_s": paths["rudder_rate_rms_deg_s"]}
+        res = {"env_steps": self.env_steps,
+               **validation_figures(actor, self.cfg, self._val_paths)}
         self.runs[k].select(actor, res, len(self._val_paths))
         return res
 
@@ -449,6 +464,9 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         """Train to total_steps; the summary of the first seed (all in ``summaries``)."""
         cfg = self.cfg
+        self.log_event(f"start: {cfg.algorithm} {cfg.name}, from step {self.env_steps} to "
+                       f"{cfg.total_steps}, {cfg.num_envs} ships a seed, torch "
+                       f"{torch.__version__}")
         bar = self._progress_bar()
         clock = _Clock(self.env_steps)
         try:
@@ -461,7 +479,8 @@ class Trainer:
                 if self.env_steps - self.last_log_step >= cfg.log_interval_steps or vals:
                     rows = self.log_rows(self.wall_offset + clock.elapsed(),
                                          *clock.lap(self.env_steps), vals)
-                    _show(bar, rows)
+                    _show(bar, rows, eta_s(self.env_steps, clock.elapsed(), cfg.total_steps,
+                                           clock.mark))
                 if (cfg.checkpoint_interval_steps > 0 and self.env_steps
                         % cfg.checkpoint_interval_steps < cfg.num_envs):
                     self.save_checkpoint(self.wall_offset + clock.elapsed())
@@ -496,16 +515,48 @@ class Trainer:
         if not self.progress:
             return None
         from tqdm import tqdm
-        return tqdm(total=self.cfg.total_steps, initial=self.env_steps, unit="step",
-                    dynamic_ncols=True, mininterval=1.0)
+        # tqdm's own remaining time is left out: it extrapolates from the first steps (start-up,
+        # then collecting without learning before learning_starts), whose pace is not the
+        # run's; the postfix carries eta_s instead
+        bar = tqdm(total=self.cfg.total_steps, initial=self.env_steps, unit="step",
+                   dynamic_ncols=True, mininterval=1.0,
+                   bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]")
+        bar.set_postfix(eta="?")
+        return bar
+
+
+def eta_s(steps: int, elapsed_s: float, total_steps: int,
+          mark: Optional[tuple[int, float]]) -> Optional[float]:
+    """Seconds left to ``total_steps`` at the pace since ``mark`` (steps, elapsed s) [s].
+
+    ``mark`` is the first log row of this process: the steps before it hold the start-up and
+    the collection before ``learning_starts``, faster or slower than the run goes on. None
+    (shown as '?') before a mark or while no step has been timed since it; 0 once done.
+    """
+    if steps >= total_steps:
+        return 0.0
+    if mark is None or steps <= mark[0] or elapsed_s <= mark[1]:
+        return None
+    return (total_steps - steps) * (elapsed_s - mark[1]) / (steps - mark[0])
+
+
+def format_eta(seconds: Optional[float]) -> str:
+    """An ETA as h:mm:ss or m:ss, '?' when unknown."""
+    if seconds is None:
+        return "?"
+    m, sec = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h:d}:{m:02d}:{sec:02d}" if h else f"{m:d}:{sec:02d}"
 
 
 class _Clock:
-    """Wall time since the start and per-log-interval throughput."""
+    """Wall time since the start, per-log-interval throughput, and ``mark``: (steps, elapsed
+    s) at the first lap, from where :func:`eta_s` measures the pace."""
 
     def __init__(self, steps: int):
         self.t_start = self.t_last = time.perf_counter()
         self.steps_last = steps
+        self.mark: Optional[tuple[int, float]] = None
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t_start
@@ -514,15 +565,17 @@ class _Clock:
         now = time.perf_counter()
         out = (now - self.t_last, steps - self.steps_last)
         self.t_last, self.steps_last = now, steps
+        if self.mark is None:
+            self.mark = (steps, now - self.t_start)
         return out
 
 
-def _show(bar, rows: list[dict[str, Any]]) -> None:
+def _show(bar, rows: list[dict[str, Any]], eta: Optional[float]) -> None:
     if bar is not None and rows:
         row = rows[0]
         bar.set_postfix(ret=f"{row['return_mean100']:.0f}",
                         succ=f"{100 * row['success_rate100']:.0f}%",
-                        closs=f"{row['critic_loss']:.2f}")
+                        closs=f"{row['critic_loss']:.2f}", eta=format_eta(eta))
 
 
 def _to_torch(d: dict[str, Any]) -> dict[str, Any]:
@@ -539,18 +592,12 @@ def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -
     if "algorithm" not in saved and now.get("algorithm") == "ddpg":
         # a DDPG checkpoint from before the algorithm choice (no algorithm/td3/sac keys)
         saved.update({k: now[k] for k in ("algorithm", "td3", "sac") if k in now})
-    if isinstance(saved.get("ddpg"), dict):
-        # a checkpoint from before the tanh kernel choice: torch's tanh was the only one
-        saved["ddpg"].setdefault("tanh_kernel", "torch")
     saved.pop("total_steps", None)
     now.pop("total_steps", None)
     if saved != now:
-        diff = _differing_keys(saved, now)
-        hint = (f" (the checkpoint was trained with tanh_kernel "
-                f"'{saved['ddpg']['tanh_kernel']}': set ddpg.tanh_kernel to it to resume)"
-                if "ddpg.tanh_kernel" in diff else "")
         raise SystemExit(f"{path}: checkpoint was made with another config (differs in "
-                         f"{diff}){hint}; refusing to resume (use a new --run-dir)")
+                         f"{_differing_keys(saved, now)}); refusing to resume (use a new "
+                         "--run-dir)")
 
 
 def _differing_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
@@ -623,10 +670,10 @@ def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
 
 
 def write_run_config(cfg: TrainConfig, run_dir: Path) -> None:
-    """``config.yaml`` of a run folder: the resolved config (its tanh kernel this machine's)."""
+    """``config.yaml`` of a run folder: the resolved config."""
     run_dir.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
-    yaml.safe_dump(cfg.on_this_machine().to_dict(), buf, sort_keys=False)
+    yaml.safe_dump(cfg.to_dict(), buf, sort_keys=False)
     (run_dir / "config.yaml").write_text(buf.getvalue())
 
 

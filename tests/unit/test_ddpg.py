@@ -81,7 +81,7 @@ def test_one_gradient_step_lowers_the_critic_loss_on_a_fixed_batch():
 
 def test_explicit_backward_matches_autograd():
     """The stacked core's hand-written gradients equal autograd's on the same losses."""
-    cfg = DDPGConfig(actor_preact_penalty=0.01, tanh_kernel="torch")   # as autograd's nn.Tanh
+    cfg = DDPGConfig(actor_preact_penalty=0.01)
     lrn = DDPGLearner(4, cfg, seeds=[0, 1])
     g = torch.Generator().manual_seed(2)
     obs = torch.randn(2, 32, 4, generator=g)
@@ -115,22 +115,18 @@ def test_explicit_backward_matches_autograd():
         assert aloss[k].item() == pytest.approx(al.item(), rel=1e-5)
 
 
-def _with_kernel(cfg, tanh_kernel):
-    cfg.ddpg.tanh_kernel = tanh_kernel
+def _short_episodes(cfg):
     cfg.env.max_steps = 15          # episodes that end within the short run
     return cfg
 
 
-@pytest.mark.parametrize("tanh_kernel", ["torch", "sigmoid"])
-def test_ensemble_seed_equals_the_seed_trained_alone(tmp_path, tanh_kernel):
+def test_ensemble_seed_equals_the_seed_trained_alone(tmp_path):
     """K seeds on stacked networks: seed k's weights, targets and Adam moments are those of
-    seed k trained alone, bit for bit, and each seed writes its own run folder; with either
-    tanh kernel (whichever this processor's 'auto' picks, the other is tested too)."""
-    ens = Trainer(_with_kernel(_tiny(), tanh_kernel), tmp_path / "ens", progress=False,
-                  seeds=[3, 5, 4])
+    seed k trained alone, bit for bit, and each seed writes its own run folder."""
+    ens = Trainer(_short_episodes(_tiny()), tmp_path / "ens", progress=False, seeds=[3, 5, 4])
     ens.run()
     for k, seed in enumerate([3, 5, 4]):
-        alone = Trainer(_with_kernel(_tiny(seed=seed), tanh_kernel), tmp_path / f"alone{seed}",
+        alone = Trainer(_short_episodes(_tiny(seed=seed)), tmp_path / f"alone{seed}",
                         progress=False)
         alone.run()
         assert torch.equal(_weights(ens, k), _weights(alone))

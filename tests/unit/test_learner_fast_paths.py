@@ -2,15 +2,13 @@
 
 training/learners/ddpg.py and training/learners/stacked.py reuse a sample's storage, a noise buffer, a stats
 row per step and 0-dim scalar operands, skip Adam's division once it divides by 1, and check
-the losses with one sum (2026-12-22: 0.87-0.95 -> about 0.62 ms a DDPG update on an AMD
-EPYC). Each saving is checked here against the form it replaces.
+the losses with one sum. Each saving is checked here against the form it replaces.
 """
 import pytest
 import torch
 
 from training.learners.ddpg import (DDPGConfig, DDPGLearner, ReplayBuffer, SampledBatch, StepStats,
                            randn_rows)
-from training import adam_kernels
 from training.learners.stacked import FlatAdam
 
 
@@ -48,12 +46,12 @@ def test_pooled_noise_equals_fresh_noise():
     assert len(pool) == 1 and pool[(4, 1)][0].data_ptr() == pooled.data_ptr()
 
 
-def _adam_pair(steps_done: int, fused: bool):
+def _adam_pair(steps_done: int):
     g = torch.Generator().manual_seed(steps_done)
     p0 = torch.randn(257, generator=g)
     mine = p0.clone()
     grad = torch.empty(257)
-    flat = FlatAdam(mine, grad, 8e-4, fused=fused)
+    flat = FlatAdam(mine, grad, 8e-4)
     ref = torch.nn.Parameter(p0.clone())
     opt = torch.optim.Adam([ref], lr=8e-4, foreach=False, fused=False)
     if steps_done:              # the same moments and step count in both
@@ -68,18 +66,11 @@ def _adam_pair(steps_done: int, fused: bool):
     return flat, grad, mine, opt, ref, g
 
 
-_FUSED_HERE = pytest.param(True, marks=pytest.mark.skipif(
-    not adam_kernels.matches_torch(), reason="the fused kernels round otherwise than this "
-    "torch build (FlatAdam keeps its torch ops here)"))
-
-
-@pytest.mark.parametrize("fused", [False, _FUSED_HERE])
 @pytest.mark.parametrize("steps_done", [0, 5, 36_000, 40_000])
-def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps_done, fused):
+def test_flat_adam_is_torch_adam_bit_for_bit_with_and_without_the_division(steps_done):
     """From step 37 412 (beta2 = 0.999) sqrt(1 - beta2^t) is 1.0 in float64 and FlatAdam
-    skips the division by it; torch.optim.Adam divides. The results must be the same bits,
-    in torch ops and in the fused kernels (where their check passed)."""
-    flat, grad, mine, opt, ref, g = _adam_pair(steps_done, fused)
+    skips the division by it; torch.optim.Adam divides. The results must be the same bits."""
+    flat, grad, mine, opt, ref, g = _adam_pair(steps_done)
     for _ in range(3):
         step_grad = torch.randn(257, generator=g)
         grad.copy_(step_grad)
@@ -171,43 +162,12 @@ def test_the_fingerprint_tool_names_what_differs(tmp_path, capsys):
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    a.write_text('{"ddpg/torch/K1": {"state": ["ab"]}, "trainer/torch": {"state": "cd"}}')
-    b.write_text('{"ddpg/torch/K1": {"state": ["ab"]}, "trainer/torch": {"state": "ce"}}')
+    a.write_text('{"ddpg/K1": {"state": ["ab"]}, "trainer": {"state": "cd"}}')
+    b.write_text('{"ddpg/K1": {"state": ["ab"]}, "trainer": {"state": "ce"}}')
     assert tool.main(["--compare", str(a), str(a)]) == 0
     assert "2 of 2 fingerprints equal" in capsys.readouterr().out
     assert tool.main(["--compare", str(a), str(b)]) == 1
-    assert "1 of 2 fingerprints equal; differ: trainer/torch" in capsys.readouterr().out
-    case = tool.learner_case("ddpg", "torch", [0, 1], updates=3)
-    assert case == tool.learner_case("ddpg", "torch", [0, 1], updates=3)   # deterministic
+    assert "1 of 2 fingerprints equal; differ: trainer" in capsys.readouterr().out
+    case = tool.learner_case("ddpg", [0, 1], updates=3)
+    assert case == tool.learner_case("ddpg", [0, 1], updates=3)            # deterministic
     assert case["state"][0] != case["state"][1]                            # per seed
-
-
-def test_flat_adam_is_fused_only_where_the_kernels_match_torch(monkeypatch):
-    """The fused form is chosen by its check on this machine; where the check fails (another
-    torch build), FlatAdam keeps the torch ops; both are refused for a tensor they cannot
-    view."""
-    p, g = torch.zeros(10), torch.zeros(10)
-    assert FlatAdam(p, g, 1e-3).fused == adam_kernels.matches_torch()
-    monkeypatch.setattr(adam_kernels, "matches_torch", lambda: False)
-    assert not FlatAdam(p, g, 1e-3).fused
-    with pytest.raises(ValueError, match="1-D contiguous float32"):
-        FlatAdam(torch.zeros(4, 3)[:, 0], torch.zeros(4), 1e-3, fused=True)
-
-
-@pytest.mark.skipif(not adam_kernels.matches_torch(), reason="no fused kernels here")
-@pytest.mark.parametrize("n", [1, 31, 10_946, 3 * 10_946 + 5])
-def test_fused_adam_equals_the_torch_ops_over_many_steps_and_lengths(n):
-    """Lengths with and without a tail past whole vectors; steps across 37 412; gradients
-    from 1e-6 to 1e2 (the moments' roundings differ most where g^2 is tiny)."""
-    g = torch.Generator().manual_seed(n)
-    p0 = torch.randn(n, generator=g)
-    opts = [FlatAdam(p0.clone(), torch.zeros(n), 8e-4, fused=f) for f in (False, True)]
-    for step in [*range(1, 25), *range(37_400, 37_425)]:
-        grad = torch.randn(n, generator=g) * 10.0 ** (step % 9 - 6)
-        for opt in opts:
-            opt.steps = step - 1
-            opt.grad.copy_(grad)
-            opt.step()
-        a, b = opts
-        assert torch.equal(a.param, b.param) and torch.equal(a.exp_avg, b.exp_avg)
-        assert torch.equal(a.exp_avg_sq, b.exp_avg_sq), step

@@ -115,9 +115,7 @@ def _sac_autograd(lrn, batch, k, eps):
 def test_actor_backward_matches_autograd(alg, monkeypatch):
     """The written-out vector-Jacobian products (tanh, Gaussian sample, log-prob, min of the
     twin critics) equal autograd's gradients of the same losses."""
-    # torch's tanh, as the autograd reference has (the sigmoid form differs from it by up to
-    # 1.8e-7: tests/unit/test_stacked_tanh.py)
-    lrn = _learner(alg, actor_preact_penalty=0.01 if alg == "td3" else 0.0, tanh_kernel="torch")
+    lrn = _learner(alg, actor_preact_penalty=0.01 if alg == "td3" else 0.0)
     lrn.params.flat.add_(0.1 * torch.randn(lrn.params.flat.shape))   # off the init, not saturated
     batch = _batch()
     monkeypatch.setattr(lrn.actor_optimizer, "step", lambda: None)
@@ -161,11 +159,10 @@ def test_sac_temperature_moves_toward_the_target_entropy():
     assert low.alpha().item() > a0
 
 
-@pytest.mark.parametrize("tanh_kernel", ["torch", "sigmoid"])
 @pytest.mark.parametrize("alg", ["td3", "sac"])
-def test_ensemble_seed_equals_the_seed_alone(alg, tanh_kernel):
-    ens = _learner(alg, seeds=(3, 5), tanh_kernel=tanh_kernel)
-    alone = _learner(alg, seeds=(5,), tanh_kernel=tanh_kernel)
+def test_ensemble_seed_equals_the_seed_alone(alg):
+    ens = _learner(alg, seeds=(3, 5))
+    alone = _learner(alg, seeds=(5,))
     b = _batch(k=2)
     for _ in range(6):
         ens.gradient_step(b)

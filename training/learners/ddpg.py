@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from kcs_drl_agent.policy import Actor, Critic
-from training.learners.stacked import (TANH_KERNELS, ActorCriticViews, FlatAdam, ParamStore,
+from training.learners.stacked import (ActorCriticViews, FlatAdam, ParamStore,
                               StackedMLP, clip_grad_norm_per_seed)
 
 
@@ -36,8 +36,6 @@ class DDPGConfig:
     actor_hidden: tuple[int, ...] = (64, 64)
     critic_hidden: tuple[int, ...] = (64, 64)
     activation: str = "tanh"
-    tanh_kernel: str = "auto"            # how the learner computes tanh layers: auto (by
-    #                                      processor), torch or sigmoid (training/learners/stacked.py)
     gamma: float = 0.97
     batch_size: int = 32
     noise_sigma_rad: float = 0.0698      # Gaussian exploration noise on the rudder command
@@ -65,7 +63,6 @@ class DDPGConfig:
             "noise_sigma_rad": self.noise_sigma_rad >= 0,
             "actor_preact_penalty": self.actor_preact_penalty >= 0,
             "learning_starts": self.learning_starts >= 0,
-            "tanh_kernel": self.tanh_kernel in TANH_KERNELS,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -304,10 +301,9 @@ class DDPGLearner(ActorCriticViews):
         self.obs_size = o = int(obs_size)
         self.seeds = [int(seed)] if seeds is None else [int(s) for s in seeds]
         self.k = k = len(self.seeds)
-        self.actor_net = StackedMLP("actor", (o, *cfg.actor_hidden, 1), k, cfg.activation,
-                                    cfg.tanh_kernel)
+        self.actor_net = StackedMLP("actor", (o, *cfg.actor_hidden, 1), k, cfg.activation)
         self.critic_net = StackedMLP("critic", (o + 1, *cfg.critic_hidden, 1), k,
-                                     cfg.activation, cfg.tanh_kernel)
+                                     cfg.activation)
         self.params = ParamStore({**self.actor_net.shapes(), **self.critic_net.shapes()})
         self.grads = self.params.like()
         self.target = self.params.like()

@@ -13,15 +13,15 @@ same way: twin critics are a stack of 2K, a Gaussian actor is an MLP with two ou
   that feed the weight gradients and of the rows/columns whose input gradient is returned
   (one critic pass serves the TD loss on (s, a) and the actor's dQ/da on (s, mu(s))).
 
-No autograd: the update is a fixed list of torch ops whatever K is (about 110 for DDPG,
-2026-12-22); at the paper's sizes (64x64, batch 32) torch's per-op overhead, not arithmetic,
-is the cost of an update of one seed (for 8 seeds, arithmetic is about half of it).
+No autograd: the update is a fixed list of torch ops whatever K is (about 110 for DDPG); at
+the paper's sizes (64x64, batch 32) torch's per-op overhead, not arithmetic, is the cost of an
+update of one seed (for 8 seeds, arithmetic is about half of it).
 
-A tanh layer is computed by torch's own kernel or as 2 sigmoid(2x) - 1 (``tanh_kernel``,
-:func:`resolve_tanh_kernel`): on a processor where torch runs its AVX2 kernels, its float32
-tanh is 3-4 times the cost of its sigmoid, and it was the largest single cost of 8 stacked
-seeds. Both are element-wise, so seed k of an ensemble still equals seed k alone bit for bit,
-wherever torch's batched matmul does (:func:`stack_mismatches`).
+One implementation of each operation, torch's own (``torch.tanh``, the Adam formulas as
+tensor ops): the trained bits depend on the config and the torch build only, never on a check
+of the processor at run time. Element-wise ops and reductions do not depend on K, so seed k of
+an ensemble equals seed k alone bit for bit wherever torch's batched matmul does
+(:func:`stack_mismatches`).
 """
 
 from __future__ import annotations
@@ -29,75 +29,16 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence
 
-import numpy as np
 import torch
 from torch import nn
 
-from training import adam_kernels
-
 _ACTIVATIONS = ("tanh", "relu")
 
-#: ``tanh_kernel`` settings: 'auto' (by processor, :func:`resolve_tanh_kernel`), 'torch'
-#: (``torch.tanh``) or 'sigmoid' (2 sigmoid(2z) - 1, :func:`tanh_of_doubled_`)
-TANH_KERNELS = ("auto", "torch", "sigmoid")
 
-# -1 as a 0-dim tensor: torch.add(-1, s, alpha=2) is then one kernel (a Python scalar first
-# argument is not accepted)
-_MINUS_ONE = torch.tensor(-1.0)
-
-
-def resolve_tanh_kernel(kernel: str = "auto") -> str:
-    """The tanh kernel a ``tanh_kernel`` setting means on this processor: 'torch' or 'sigmoid'.
-
-    'auto' is 'sigmoid' where torch's CPU capability is AVX2 (``torch.backends.cpu.
-    get_cpu_capability()``; on the AMD EPYC Zen 1 of this project, 2026-12-22, float32 tanh
-    took 3.4-4.6 ns an element, sigmoid 1.0-1.4) and 'torch' elsewhere: with AVX-512 torch's
-    tanh takes 0.34 ns an element, and the shipped weights were trained there with it (so
-    'auto' keeps there the kernels that gave them back byte for byte on 2026-12-17).
-    """
-    if kernel not in TANH_KERNELS:
-        raise ValueError(f"tanh_kernel must be one of {TANH_KERNELS}, got {kernel!r}")
-    if kernel != "auto":
-        return kernel
-    return "sigmoid" if torch.backends.cpu.get_cpu_capability() == "AVX2" else "torch"
-
-
-def numerics(tanh_kernel: str = "auto") -> dict[str, str]:
-    """What trained bits hang on beside the config: torch's version, its CPU capability and
-    the tanh kernel a ``tanh_kernel`` setting means here (recorded with a policy, printed by
-    the training benchmark)."""
-    return {"torch": torch.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-            "tanh_kernel": resolve_tanh_kernel(tanh_kernel)}
-
-
-def tanh_of_doubled_(z2: torch.Tensor) -> torch.Tensor:
-    """tanh(z2 / 2) = 2 sigmoid(z2) - 1, in place on z2 = 2 z: two element-wise kernels
-    (float32: at most 1.8e-7 from the exact tanh in absolute terms, against 3e-8 for
-    torch.tanh; near 0 the relative error grows, as the subtraction cancels)."""
-    s = z2.sigmoid_()
-    return torch.add(_MINUS_ONE, s, alpha=2.0, out=s)
-
-
-#: torch's element-wise CPU loop runs the last (n mod 2V) elements of a tensor (V floats a
-#: vector register: 8 with AVX2, 16 with AVX-512) through its scalar code, whose sigmoid differs
-#: from the vector code's in the last bit for about 1 value in 30 (its tanh does not). Where a
-#: layer's per-seed size is not a multiple of this, the sigmoid form runs on a buffer padded by
-#: as many elements, so that no seed's element falls in that tail, whatever K is.
-_WHOLE_VECTORS = 64
-
-
-def _tanh_layer_via_sigmoid(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """tanh(h w + b) per seed as 2 sigmoid(2 (h w + b)) - 1; the doubling rides on the
-    matmul (``baddbmm``'s alpha = beta = 2: a product by 2 is exact in binary floating point)."""
-    shape = (h.shape[0], h.shape[1], w.shape[2])
-    if shape[1] * shape[2] % _WHOLE_VECTORS == 0:     # the paper's sizes: no tail, no copy
-        return tanh_of_doubled_(_affine(h, w, b, 2.0))
-    n = math.prod(shape)
-    flat = torch.empty(n + _WHOLE_VECTORS)
-    z2 = flat[:n].view(shape)
-    z2.copy_(_affine(h, w, b, 2.0))
-    tanh_of_doubled_(flat)          # the padding's values are never read
-    return z2
+def numerics() -> dict[str, str]:
+    """What trained bits hang on beside the config: torch's version and the CPU capability
+    its kernels dispatch to (recorded with a policy, printed by the training benchmark)."""
+    return {"torch": torch.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability()}
 
 
 class ParamStore:
@@ -129,18 +70,15 @@ class ParamStore:
 class StackedMLP:
     """K MLPs ``sizes[0] -> ... -> sizes[-1]`` with ``activation`` between layers (none after
     the last), weights in a :class:`ParamStore` under ``<name>.<layer>.w`` (K, in, out) and
-    ``<name>.<layer>.b`` (K, 1, out). ``tanh_kernel``: how a tanh layer is computed
-    (:data:`TANH_KERNELS`; 'auto' is resolved here, :func:`resolve_tanh_kernel`)."""
+    ``<name>.<layer>.b`` (K, 1, out)."""
 
-    def __init__(self, name: str, sizes: Sequence[int], k: int, activation: str = "tanh",
-                 tanh_kernel: str = "torch"):
+    def __init__(self, name: str, sizes: Sequence[int], k: int, activation: str = "tanh"):
         if activation not in _ACTIVATIONS:
             raise ValueError(f"activation must be one of {_ACTIVATIONS}, got {activation!r}")
         self.name = name
         self.sizes = tuple(int(s) for s in sizes)
         self.k = int(k)
         self.activation = activation
-        self.tanh_kernel = resolve_tanh_kernel(tanh_kernel)
         self.n_layers = len(self.sizes) - 1
 
     def shapes(self) -> dict[str, tuple[int, ...]]:
@@ -175,20 +113,15 @@ class StackedMLP:
         params = _bound(params)
         acts = [x]
         h = x
-        via_sigmoid = self.activation == "tanh" and self.tanh_kernel == "sigmoid"
         for i in range(self.n_layers):
             w = params[2 * i]
             if i == self.n_layers - 1:
                 h = _affine(h, w, params[2 * i + 1], wt=params.transposed[i])
                 continue
-            b = params.expanded_bias(i, h.shape[1])
-            if via_sigmoid:
-                h = _tanh_layer_via_sigmoid(h, w, b)
-                acts.append(h)
-            else:                          # in place: z is not kept (fewer live buffers)
-                z = _affine(h, w, b)
-                h = z.tanh_() if self.activation == "tanh" else z.relu_()
-                acts.append(h)
+            # in place: z is not kept (fewer live buffers)
+            z = _affine(h, w, params.expanded_bias(i, h.shape[1]))
+            h = z.tanh_() if self.activation == "tanh" else z.relu_()
+            acts.append(h)
         return h, acts
 
     def _act_grad(self, g: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
@@ -289,13 +222,13 @@ def stack_mismatches(net: StackedMLP, alone_k: int, rows: Sequence[int], draws: 
 
     Seed k of an ensemble equals seed k alone only while torch's CPU batched matmul gives each
     matrix of a batch the bits it gives that matrix alone; at the paper's sizes it does, at
-    some others it does not (AMD EPYC, 2026-12-22: ``baddbmm`` of 3 rows x 50 x 50, the second
+    some others it does not (on an AMD EPYC: ``baddbmm`` of 3 rows x 50 x 50, the second
     matrix of a batch of 2 against the same alone, in 20 of 20 draws; the first matched, and
     64-byte-aligned per-seed storage changed nothing: the cause is inside torch's batched
     matmul), which no ordering of ours can change.
     The trainer warns when this is so.
     """
-    alone = StackedMLP(net.name, net.sizes, alone_k, net.activation, net.tanh_kernel)
+    alone = StackedMLP(net.name, net.sizes, alone_k, net.activation)
     g = torch.Generator().manual_seed(0)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -326,9 +259,9 @@ def _forward_backward(net: StackedMLP, params: list[torch.Tensor], x: torch.Tens
     return [y, dx, *grads]
 
 
-def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.0,
+def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor,
             wt: Optional[torch.Tensor] = None) -> torch.Tensor:
-    """scale (h w + b) per seed, (K, B, in) x (K, in, out) + (K, 1, out).
+    """h w + b per seed, (K, B, in) x (K, in, out) + (K, 1, out).
 
     A layer of width 1 (the Q and action outputs) is an element-wise product and a sum, not a
     matmul: torch's CPU bmm takes another code path (another summation order) for a batch of
@@ -337,11 +270,8 @@ def _affine(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor, scale: float = 1.
     where the caller has it made already.
     """
     if w.shape[2] == 1:
-        z = (h * (w.transpose(1, 2) if wt is None else wt)).sum(dim=2, keepdim=True) + b
-        return z if scale == 1.0 else z.mul_(scale)
-    if scale == 1.0:
-        return torch.baddbmm(b, h, w)
-    return torch.baddbmm(b, h, w, beta=scale, alpha=scale)
+        return (h * (w.transpose(1, 2) if wt is None else wt)).sum(dim=2, keepdim=True) + b
+    return torch.baddbmm(b, h, w)
 
 
 def clip_grad_norm_per_seed(grads: list[torch.Tensor], max_norm: float) -> None:
@@ -354,19 +284,16 @@ def clip_grad_norm_per_seed(grads: list[torch.Tensor], max_norm: float) -> None:
 
 class FlatAdam:
     """Adam (Kingma & Ba 2015) on one flat tensor, as ``torch.optim.Adam`` defines it (no
-    weight decay, no amsgrad), written with public in-place tensor ops: five kernels a step,
-    or (``fused``) two numba loops and torch's sqrt with the same bits
-    (:mod:`training.adam_kernels`; None: fused where its check finds the bits equal here).
+    weight decay, no amsgrad), written with public in-place tensor ops: five kernels a step.
 
-    Why not ``torch.optim.Adam(fused=True)``: its Python bookkeeping (param groups, state
-    dicts, capturable checks) costs about 0.2 ms a step, a fifth of a whole DDPG update at the
-    paper's sizes, and its kernel rounds otherwise. Element-wise, so K seeds in one flat tensor
-    keep their own moments.
+    Why not ``torch.optim.Adam``: its Python bookkeeping (param groups, state dicts,
+    capturable checks) costs about 0.2 ms a step, a fifth of a whole DDPG update at the
+    paper's sizes, and its fused kernel rounds otherwise. Element-wise, so K seeds in one flat
+    tensor keep their own moments.
     """
 
     def __init__(self, param: torch.Tensor, grad: torch.Tensor, lr: float,
-                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8,
-                 fused: Optional[bool] = None):
+                 betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
         self.param, self.grad = param, grad
         self.lr, self.betas, self.eps = float(lr), betas, float(eps)
         self.exp_avg = torch.zeros_like(param)
@@ -376,23 +303,12 @@ class FlatAdam:
         # (about 2 us); the kernel reads either as the same float32 value
         self._b2 = torch.tensor(float(betas[1]), dtype=param.dtype)
         self._eps = torch.tensor(self.eps, dtype=param.dtype)
-        if fused is None:
-            fused = param.dtype == torch.float32 and adam_kernels.matches_torch()
-        self.fused = bool(fused)
-        self._arrays = tuple(adam_kernels.numpy_view(t) for t in (
-            param, grad, self.exp_avg, self.exp_avg_sq)) if self.fused else ()
-        # the float32 values torch's kernels read the Python-float operands as
-        self._f32 = (np.float32(1.0 - betas[0]), np.float32(betas[1]),
-                     np.float32(1.0 - betas[1]), np.float32(self.eps))
 
     def step(self) -> None:
         b1, b2 = self.betas
         self.steps += 1
         bc1 = 1.0 - b1 ** self.steps
         bc2_sqrt = math.sqrt(1.0 - b2 ** self.steps)
-        if self.fused:
-            self._fused_step(-self.lr / bc1, bc2_sqrt)
-            return
         self.exp_avg.lerp_(self.grad, 1.0 - b1)
         self.exp_avg_sq.mul_(self._b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
         # the denominator overwrites the gradient, which the moments no longer need (the
@@ -402,15 +318,6 @@ class FlatAdam:
             denom.div_(bc2_sqrt)
         denom.add_(self._eps)
         self.param.addcdiv_(self.exp_avg, denom, value=-self.lr / bc1)
-
-    def _fused_step(self, step_size: float, bc2_sqrt: float) -> None:
-        """The same step: the moments in one loop, torch's sqrt into the gradient's buffer,
-        the denominator and the parameter update in another loop."""
-        p, g, m, v = self._arrays
-        one_minus_b1, b2, one_minus_b2, eps = self._f32
-        adam_kernels.moments_(g, m, v, one_minus_b1, b2, one_minus_b2)
-        torch.sqrt(self.exp_avg_sq, out=self.grad)
-        adam_kernels.apply_(p, m, g, np.float32(bc2_sqrt), eps, np.float32(step_size))
 
     def state_dict(self) -> dict:
         return {"exp_avg": self.exp_avg.clone(), "exp_avg_sq": self.exp_avg_sq.clone(),

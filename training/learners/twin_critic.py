@@ -273,9 +273,9 @@ class TwinCriticLearner(ActorCriticViews):
         self.seeds = [int(s) for s in seeds]
         self.k = k = len(self.seeds)
         self.actor_net = StackedMLP("actor", (o, *cfg.actor_hidden, algo.actor_outputs), k,
-                                    cfg.activation, cfg.tanh_kernel)
+                                    cfg.activation)
         self.critic_net = StackedMLP("critic", (o + 1, *cfg.critic_hidden, 1), 2 * k,
-                                     cfg.activation, cfg.tanh_kernel)
+                                     cfg.activation)
         shapes = {**self.actor_net.shapes(), **self.critic_net.shapes()}
         self._n_actor = sum(math.prod(s) for s in self.actor_net.shapes().values())
         self._n_nets = sum(math.prod(s) for s in shapes.values())

@@ -159,7 +159,7 @@ def compare(alg: str, steps: int, seeds: list[int], n_checkpoints: int) -> dict[
         c.total_steps = steps
         sb3.append(run_sb3(alg, c, s, checkpoints))
     return {"algorithm": alg, "config": str(path.relative_to(REPO_ROOT)), "steps": steps,
-            "checkpoints": checkpoints, "numerics": numerics(cfg.ddpg.tanh_kernel),
+            "checkpoints": checkpoints, "numerics": numerics(),
             "ours": ours, "sb3": sb3}
 
 

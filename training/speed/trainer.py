@@ -36,9 +36,7 @@ machine), the same median ratio for each phase (``collect_ratio``, ``learn_ratio
 the two the ensemble is bound by), ``load_average`` (``os.getloadavg()`` before and after
 the section) and ``pairs``: each pair's two throughputs and ratio, in time order, with the
 seconds from the section's start to the pair's end (``end_s``).
-``numerics``: torch's version, its CPU capability and the tanh kernel our trainer ran
-(``--tanh-kernel``, default the config's ``ddpg.tanh_kernel``, 'auto': the sigmoid form where
-torch runs AVX2 kernels, torch's tanh elsewhere; training/learners/stacked.py).
+``numerics``: torch's version and the CPU capability its kernels dispatch to.
 Needs the benchmark-only extra ``stable-baselines3==2.9.2`` (requirements/bench.lock).
 """
 
@@ -66,7 +64,7 @@ import torch
 from kcs_common.results import command_line, publish
 from training.config import ConfigError, TrainConfig, load_config
 from training.envs.paper_mdp import ShipWaypointEnv
-from training.learners.stacked import TANH_KERNELS, numerics
+from training.learners.stacked import numerics
 from training.train import REPO_ROOT, Trainer
 
 
@@ -205,9 +203,6 @@ def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/ddpg_paper.yaml"))
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--tanh-kernel", choices=TANH_KERNELS, default=None,
-                    help="our trainer's tanh kernel (default: the config's, 'auto': by "
-                         "processor; training/learners/stacked.py); printed under 'numerics'")
     ap.add_argument("--ensemble-k", type=int, default=8,
                     help="seeds of the ensemble timing (0: skip it)")
     ap.add_argument("--ensemble-repeats", type=int, default=5,
@@ -238,10 +233,7 @@ def main(argv: Optional[list[str]] = None) -> int:
               "(requirements/bench.lock)", file=sys.stderr)
         return 1
     def ours_cfg() -> TrainConfig:
-        c = load_config(args.config)
-        if args.tanh_kernel is not None:
-            c.ddpg.tanh_kernel = args.tanh_kernel
-        return c
+        return load_config(args.config)
 
     load_start = _load()
     timing = bench_ours(ours_cfg(), args.steps)
@@ -254,7 +246,7 @@ def main(argv: Optional[list[str]] = None) -> int:
            "phases": phases(timing, full, cfg.num_envs),
            "steps": args.steps, "num_envs": cfg.num_envs,
            "update": f"1 gradient step per {d.train_every_transitions} transitions (both)",
-           "config": str(args.config), "numerics": numerics(args.tanh_kernel or d.tanh_kernel),
+           "config": str(args.config), "numerics": numerics(),
            "load_average_start": load_start}
     if args.ensemble_k > 0:
         out["ensemble"] = bench_ensemble(ours_cfg, args.steps, args.ensemble_k,
