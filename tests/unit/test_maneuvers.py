@@ -32,7 +32,7 @@ def test_all_imo_criteria_pass(results):
 @pytest.mark.parametrize("side", maneuvers.SIDES)
 def test_turning_circle_in_kcs_range(results, side):
     # Band around the approximate published KCS 35 deg values (advance ~3.0-3.5 L, tactical
-    # diameter ~3.0-3.6 L), widened by 0.2 L: see docs/model_validation.md for the sources.
+    # diameter ~3.0-3.6 L), widened by 0.2 L: see docs/sim.md for the sources.
     tc = results[0]["turning"][side]
     assert 2.8 <= tc["advance_L"] <= 3.7
     assert 2.8 <= tc["tactical_diameter_L"] <= 3.8
@@ -41,7 +41,7 @@ def test_turning_circle_in_kcs_range(results, side):
 
 
 def test_turning_circle_regression(results):
-    # values of this model (docs/model_validation.md); guards against accidental changes
+    # values of this model (docs/sim.md); guards against accidental changes
     tc = results[0]["turning"]
     assert tc["starboard"]["advance_L"] == pytest.approx(3.002, abs=0.01)
     assert tc["starboard"]["tactical_diameter_L"] == pytest.approx(3.251, abs=0.01)

@@ -20,7 +20,7 @@ its steady turn and R = U / |r| there (non-dimensional: U = sqrt(u'^2 + v'^2), r
 so R comes out in L). The simulation takes a few milliseconds and is cached per (rudder, side).
 Steady R of this model at 35 deg: 1.49 L to starboard, 1.37 L to port; at 20 deg 2.27 / 2.03 L
 (``python -m kcs_guidance.wheelover`` prints the table). The port turn is the tighter one in
-this model (``docs/model_validation.md``), so a corner's R is taken for its own side.
+this model (``docs/sim.md``), so a corner's R is taken for its own side.
 """
 
 import argparse
