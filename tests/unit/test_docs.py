@@ -1,5 +1,5 @@
 """The guides say how and why: no commit hash, no dated run (history goes to CHANGELOG.md),
-and the README stays a short guide whose paths exist."""
+the files they name exist, and the README stays a short guide."""
 from __future__ import annotations
 
 import re
@@ -38,9 +38,14 @@ def test_the_readme_is_a_short_guide():
     assert len(lines) <= README_MAX_LINES, f'README.md has {len(lines)} lines'
 
 
-def test_every_file_the_readme_names_exists():
-    text = (ROOT / 'README.md').read_text()
-    named = set(re.findall(r'`((?:docs|ros2_ws|tools|training|requirements)/[^`\s*<>]+)`', text))
+@pytest.mark.parametrize('guide', GUIDES, ids=[p.name for p in GUIDES])
+def test_every_file_a_guide_names_exists(guide):
+    """Paths in backticks or links; generated results may not exist yet (the README's table
+    says so), and ``file::test`` names are pytest ids."""
+    text = guide.read_text()
+    roots = '(?:docs|ros2_ws|tools|training|requirements|tests|ros2_standin)'
+    named = set(re.findall(rf'`({roots}/[^`\s*<>{{}}]+)`', text))
     named |= set(re.findall(r'\]\(((?:docs)/[^)\s]+)\)', text))
+    named = {p.split('::')[0] for p in named if not p.startswith('docs/results/')}
     missing = sorted(p for p in named if not (ROOT / p.rstrip('/')).exists())
-    assert named and not missing, f'README.md names paths that do not exist: {missing}'
+    assert not missing, f'{guide.name} names paths that do not exist: {missing}'
