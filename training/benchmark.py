@@ -81,7 +81,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = REPO_ROOT / "docs" / "benchmark"
 DEFAULT_FRONTIER = REPO_ROOT / "training" / "configs" / "pd_frontier.yaml"
 DEFAULT_PD_TUNED = REPO_ROOT / "training" / "configs" / "pd_tuned.yaml"
-RUNS_DIR = REPO_ROOT / "training" / "runs"
+#: the shipped selected policies of the learned groups, ``<name>_s<k>.json`` (training/ship_policy.py)
+GROUPS_DIR = REPO_ROOT / "ros2_ws" / "src" / "kcs_drl_agent" / "models" / "groups"
 SUMMARY_KEYS = ("n_completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
                 "rudder_rate_rms_deg_s")
 MIN_SEEDS = 3
@@ -173,11 +174,11 @@ def policy_entry(label: str, group: str, path: str | Path) -> Entry:
     return Entry(label, group, "learned", make, seed=seed, source=str(path))
 
 
-def discover_runs(runs_dir: Path = RUNS_DIR) -> dict[str, list[Path]]:
-    """``<name>_s<k>/policy_best.json`` under ``runs_dir``, grouped by name, seeds sorted."""
+def discover_runs(groups_dir: Path = GROUPS_DIR) -> dict[str, list[Path]]:
+    """``<name>_s<k>.json`` under ``groups_dir``, grouped by name, seeds sorted."""
     groups: dict[str, list[tuple[int, Path]]] = {}
-    for p in sorted(runs_dir.glob("*_s*/policy_best.json")):
-        m = re.fullmatch(r"(.+)_s(\d+)", p.parent.name)
+    for p in sorted(groups_dir.glob("*_s*.json")):
+        m = re.fullmatch(r"(.+)_s(\d+)", p.stem)
         if m:
             groups.setdefault(m.group(1), []).append((int(m.group(2)), p))
     return {g: [p for _, p in sorted(v)] for g, v in groups.items()}

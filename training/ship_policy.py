@@ -1,12 +1,20 @@
-"""Copy a run's selected policy into the agent package as the shipped weights.
+"""Copy a run's selected policy into the agent package as a shipped, self-describing policy.
 
     python -m training.ship_policy --run-dir training/runs/ddpg_paper_s0 [--which best]
         [--name ddpg_paper]
+    python -m training.ship_policy --group --run-dir training/runs/td3_paper_s0 \\
+        training/runs/td3_paper_s1 ...
 
 Copies ``<run-dir>/policy_<which>.safetensors`` and its JSON to
-``ros2_ws/src/kcs_drl_agent/models/<name>.*`` (the JSON's ``weights_file`` and ``name``
-updated, the weights and their sha256 untouched) and checks that the copy loads. Then run
-``python -m training.evaluate --write-metadata`` to store the evaluation figures in the JSON.
+``ros2_ws/src/kcs_drl_agent/models/<name>.*`` (``--group``: to ``models/groups/<run folder
+name>.*``, the learned groups of ``python -m training.benchmark``), the weights and their
+sha256 untouched. The JSON (which holds the config and the seed) gets ``name``,
+``weights_file``, ``shipped_from``, ``log_summary`` (the run's ``summary.json`` and its
+validation rows from ``log.csv``) and ``validation_evaluation`` (the policy run again on the
+validation paths and MDP episodes of its config: the figures selection ranks). The copy is
+checked to load. For the two policies the agent loads by name, run ``python -m
+training.evaluate --write-metadata`` afterwards to store the paper's cases (``evaluation``).
+Training runs stay in training/runs/ (ignored by git); only shipped policies are committed.
 """
 
 from __future__ import annotations
@@ -17,25 +25,60 @@ if __package__ in (None, ""):  # started as a file path: the modules import each
     sys.exit(2)
 
 import argparse
+import csv
 import json
 import shutil
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 from kcs_drl_agent.controller import DDPGController
-from kcs_drl_agent.policy import load_policy
+from kcs_drl_agent.policy import PolicyLoadError, load_policy
+from training.config import ConfigError, TrainConfig, config_from_dict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MODELS = REPO_ROOT / "ros2_ws" / "src" / "kcs_drl_agent" / "models"
+GROUPS = MODELS / "groups"
+#: the config sections a policy's validation needs (the learner's may hold older keys)
+_VALIDATION_SECTIONS = ("env", "validation", "controller")
+_VAL_COLUMNS = ("env_steps", "val_success", "val_all_completed", "val_rms_cte_L",
+                "val_mean_abs_rudder_deg")
 
 
-def ship(src_json: Path, name: str, extra: Optional[dict] = None) -> Path:
-    """Copy ``src_json`` (+ weights) to models/<name>.*; return the new JSON path."""
+def log_summary(run_dir: Path) -> dict[str, Any]:
+    """The run's ``summary.json`` and the validation rows of its ``log.csv`` (numbers as
+    read); an absent file is left out."""
+    out: dict[str, Any] = {}
+    summary = run_dir / "summary.json"
+    if summary.is_file():
+        out["summary"] = json.loads(summary.read_text())
+    log = run_dir / "log.csv"
+    if log.is_file():
+        with open(log, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if r.get("val_rms_cte_L")]
+        out["validations"] = [{k: float(r[k]) for k in _VAL_COLUMNS} for r in rows]
+    return out
+
+
+def validation_config(meta: dict[str, Any]) -> TrainConfig:
+    """The env, validation and controller sections of a policy's config."""
+    cfg = meta.get("config") or {}
+    return config_from_dict({k: cfg[k] for k in _VALIDATION_SECTIONS if k in cfg},
+                            "policy config")
+
+
+def ship(src_json: Path, name: str, extra: Optional[dict] = None,
+         dest_dir: Path = MODELS) -> Path:
+    """Copy ``src_json`` (+ weights) to ``dest_dir/<name>.*`` with its log summary and
+    validation evaluation; return the new JSON path."""
+    from training.train import validation_figures     # the trainer's own selection figures
     load_policy(src_json)                       # refuse a bad source early
     meta = json.loads(src_json.read_text())
-    MODELS.mkdir(parents=True, exist_ok=True)
-    dst_w = MODELS / f"{name}.safetensors"
+    proto = DDPGController.from_file(src_json)
+    meta["validation_evaluation"] = validation_figures(proto.actor, validation_config(meta))
+    meta["log_summary"] = log_summary(src_json.parent)
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    dst_w = dest_dir / f"{name}.safetensors"
     shutil.copyfile(src_json.with_suffix(".safetensors"), dst_w)
     meta["weights_file"] = dst_w.name
     meta["name"] = name
@@ -43,23 +86,38 @@ def ship(src_json: Path, name: str, extra: Optional[dict] = None) -> Path:
                                if src_json.is_relative_to(REPO_ROOT) else src_json)
     if extra:
         meta.update(extra)
-    dst = MODELS / f"{name}.json"
+    dst = dest_dir / f"{name}.json"
     dst.write_text(json.dumps(meta, indent=2) + "\n")
     DDPGController.from_file(dst)
     return dst
 
 
+def _source(run: Path, which: str) -> Path:
+    return (run / f"policy_{which}.json") if which in ("best", "final") \
+        else Path(which).with_suffix(".json")
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--run-dir", required=True)
+    ap.add_argument("--run-dir", required=True, nargs="+",
+                    help="the run folder (several only with --group)")
     ap.add_argument("--which", default="best", help="best | final | a snapshot file stem")
     ap.add_argument("--name", default="ddpg_paper")
+    ap.add_argument("--group", action="store_true",
+                    help="ship into models/groups/ under each run folder's name")
     args = ap.parse_args(argv)
-    run = Path(args.run_dir).resolve()
-    src = (run / f"policy_{args.which}.json") if args.which in ("best", "final") \
-        else Path(args.which).with_suffix(".json")
-    print(ship(src, args.name))
+    if len(args.run_dir) > 1 and not args.group:
+        print("ship_policy: --run-dir: one run folder (several only with --group)",
+              file=sys.stderr)
+        return 2
+    try:
+        for run in (Path(r).resolve() for r in args.run_dir):
+            name, dest = (run.name, GROUPS) if args.group else (args.name, MODELS)
+            print(ship(_source(run, args.which), name, dest_dir=dest))
+    except (PolicyLoadError, ConfigError, OSError, ValueError) as exc:
+        print(f"ship_policy: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

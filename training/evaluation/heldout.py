@@ -22,6 +22,7 @@ Kinds (lengths in L, NED, the ship starts at the origin heading north at u' = 1)
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any, Callable, Iterable
@@ -55,7 +56,8 @@ def seeds_in_use(config_files: Iterable[Path] = ()) -> dict[str, set[int]]:
     """Every seed that training, validation/selection, PD tuning and evaluation use.
 
     From the config files (``training/configs/*.yaml``, every ``training/runs/*/config.yaml``
-    and ``config_files``): ``seed``, ``validation.seed`` and ``validation.seed + 1`` (the MDP
+    and ``config_files``) and the configs of the shipped policies (``kcs_drl_agent/models``,
+    groups included): ``seed``, ``validation.seed`` and ``validation.seed + 1`` (the MDP
     success episodes of selection); the search seeds of the tuned PD files; the defaults of
     ``ValidationConfig``, ``tune_pd`` and ``evaluate``.
     """
@@ -72,6 +74,8 @@ def seeds_in_use(config_files: Iterable[Path] = ()) -> dict[str, set[int]]:
             tuning |= _config_seeds({"validation": data["search"].get("validation", {})})
         else:
             train |= _config_seeds(data)
+    for f in sorted((_REPO / "ros2_ws" / "src" / "kcs_drl_agent" / "models").rglob("*.json")):
+        train |= _config_seeds(json.loads(f.read_text()).get("config"))
     return {"training_and_selection": train, "pd_tuning": tuning,
             "evaluation": {RANDOM_EPISODES_SEED, TEST_PATHS_SEED}}
 

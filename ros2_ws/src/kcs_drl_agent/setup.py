@@ -11,7 +11,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/models', glob('models/*')),
+        ('share/' + package_name + '/models', glob('models/*.*')),
+        # the benchmark's learned groups (training/ship_policy.py --group)
+        ('share/' + package_name + '/models/groups', glob('models/groups/*.*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -1,0 +1,70 @@
+"""Shipped policies describe themselves (training/ship_policy.py), and the held-out
+benchmark's learned groups come from the shipped group files, not from training's output."""
+import hashlib
+import json
+
+import pytest
+
+from training import ship_policy
+from training.benchmark import GROUPS_DIR, MIN_SEEDS, discover_runs
+from training.train import Trainer
+from training_kit import tiny_config
+
+_SELF_DESCRIBING = ("config", "training", "log_summary", "validation_evaluation",
+                    "weights_sha256", "numerics")
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A short run whose validation is small (one path, two MDP episodes)."""
+    run = tmp_path_factory.mktemp("runs") / "ddpg_paper_s3"
+    cfg = tiny_config(total=320, seed=3)
+    cfg.validation.n_paths, cfg.validation.n_episodes = 1, 2
+    Trainer(cfg, run, progress=False).run()
+    return run
+
+
+def test_a_shipped_policy_carries_its_config_seed_log_and_validation(tiny_run, tmp_path):
+    dst = ship_policy.ship(tiny_run / "policy_final.json", "mine", dest_dir=tmp_path)
+    meta = json.loads(dst.read_text())
+    assert all(k in meta for k in _SELF_DESCRIBING)
+    assert meta["name"] == "mine" and meta["weights_file"] == "mine.safetensors"
+    assert meta["config"]["seed"] == 3 and meta["training"]["seed"] == 3
+    assert meta["log_summary"]["summary"]["env_steps"] == 320
+    assert meta["log_summary"]["summary"]["status"] == "completed"
+    assert meta["validation_evaluation"]["success_rate"] in (0.0, 0.5, 1.0)   # 2 episodes
+    assert meta["validation_evaluation"]["rms_cte_L"] > 0
+    weights = (tmp_path / "mine.safetensors").read_bytes()
+    assert weights == (tiny_run / "policy_final.safetensors").read_bytes()
+    assert hashlib.sha256(weights).hexdigest() == meta["weights_sha256"]
+
+
+def test_group_shipping_names_files_by_run_folder_and_the_benchmark_finds_them(
+        tiny_run, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(ship_policy, "GROUPS", tmp_path)
+    assert ship_policy.main(["--group", "--which", "final", "--run-dir", str(tiny_run)]) == 0
+    assert (tmp_path / "ddpg_paper_s3.json").is_file()
+    assert discover_runs(tmp_path) == {"ddpg_paper": [tmp_path / "ddpg_paper_s3.json"]}
+    capsys.readouterr()
+
+
+def test_bad_ship_requests_are_refused_with_exit_2(tiny_run, tmp_path, capsys):
+    assert ship_policy.main(["--run-dir", str(tiny_run), str(tiny_run)]) == 2
+    assert "several only with --group" in capsys.readouterr().err
+    assert ship_policy.main(["--run-dir", str(tmp_path / "nothing")]) == 2
+    assert "ship_policy:" in capsys.readouterr().err
+
+
+def test_the_benchmarks_learned_groups_are_shipped_and_self_describing():
+    """From a fresh clone: the groups are in the agent package, each seed's file with its
+    config, seed, log summary and validation evaluation."""
+    groups = discover_runs()
+    assert {"ddpg_paper", "sac_paper", "td3_paper"} <= set(groups)
+    assert all(p.parent == GROUPS_DIR for paths in groups.values() for p in paths)
+    for name in ("ddpg_paper", "sac_paper", "td3_paper"):
+        assert len(groups[name]) >= MIN_SEEDS
+    for paths in groups.values():
+        for p in paths:
+            meta = json.loads(p.read_text())
+            assert all(k in meta for k in _SELF_DESCRIBING if k != "numerics"), p.name
+            assert p.stem == f"{meta['config']['name']}_s{meta['training']['seed']}"
