@@ -105,7 +105,7 @@ def soak_rows(fig: Dict[str, Any]) -> Rows:
     return [[f"{fig['runs']} recorded runs", '-', '-',
              f"{fig['not_finished']} not finished, {fig['lost_states']} states and "
              f"{fig['lost_clock_ticks']} clock ticks lost, {fig['unreadable']} unreadable; "
-             f"{fig['minutes']:.0f} min"]]
+             f"{fig['minutes']:.1f} min"]]
 
 
 #: (result name, label, command that writes it, rows of its figures), in table order
