@@ -108,3 +108,19 @@ def test_spec_round_trips_and_bad_names_are_refused():
                         window_L=(1.0, 0.0))
     with pytest.raises(ValueError, match="kind"):
         ObservationSpec(kind="lookahead")
+
+
+def test_a_preview_policy_file_loads_and_the_agents_configured_observation_is_checked(tmp_path):
+    from kcs_drl_agent.policy import PolicyLoadError, save_policy
+
+    names = preview_names((1.0, 4.0))
+    spec = ObservationSpec(scale=(1.0,) * len(names), names=names, kind="preview",
+                           window_L=(0.5, 2.5))
+    _, meta = save_policy(Actor(spec.size, (8, 8)), tmp_path / "p",
+                          {"observation": spec.to_dict()})
+    ctrl = DDPGController.from_file(meta, observation_names=names)
+    assert ctrl.spec == spec and ctrl.progress.window_ahead_L == 2.5
+    with pytest.raises(PolicyLoadError, match="does not match the agent's configured"):
+        DDPGController.from_file(meta, observation_names=preview_names((1.0, 5.0)))
+    with pytest.raises(PolicyLoadError, match="agent configuration"):
+        DDPGController.from_file(meta, observation_names=names[:3])

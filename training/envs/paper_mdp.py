@@ -28,8 +28,8 @@ state after the step,
 for reaching a waypoint or the end. The episode ends (true terminal) when the waypoint
 manager finishes the last waypoint (the controller's rule: its circle of acceptance or its
 normal; a success when within ``end_tolerance_L`` of the path), or the model leaves its
-domain; it is truncated (bootstrapped, counted as ``missed``) when |e| exceeds ``off_path_limit_L`` (no escape from the penalties by leaving)
-or at the time limit.
+domain; it is truncated (bootstrapped, counted as ``missed``) when |e| exceeds
+``off_path_limit_L`` (no escape from the penalties by leaving) or at the time limit.
 
 Training paths: ``path_kind: paper`` (the random goal, then random segments) or ``mixed``
 (corners and arcs, ``training.envs.training_paths``). Observation ``observation_kind:

@@ -9,7 +9,8 @@ progress s_prev, :meth:`PathProgress.update` takes the closest point of the part
 polyline whose arclength lies in the search window [s_prev - back_L, s_prev + ahead_L]:
 
     on segment k (a = v_{k-1}, d = v_k - v_{k-1}, l = |d|), t in [t_lo, t_hi]:
-        t_lo = clip((s_prev - back_L - s_{k-1}) / l, 0, 1),  t_hi = clip((s_prev + ahead_L - s_{k-1}) / l, 0, 1)
+        t_lo = clip((s_prev - back_L - s_{k-1}) / l, 0, 1)
+        t_hi = clip((s_prev + ahead_L - s_{k-1}) / l, 0, 1)
         t* = clip((p - a) . d / l^2, t_lo, t_hi),  q = a + t* d,  s_q = s_{k-1} + t* l
     the segment of least |p - q| wins (the first on a tie);
     progress  s = max(s_prev, s_q)                              (monotone)
