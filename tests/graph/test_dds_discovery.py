@@ -83,8 +83,7 @@ def test_profile_gives_services_time_to_match_their_client():
 
 
 def test_recorder_and_replay_beyond_slot_31_match(node_process, ros_node, tmp_path):
-    from test_recorder import recorder_recorded
-    from test_replay import START, state_bag
+    from bagkit import START, recorder_recorded, state_bag
 
     holder = subprocess.Popen([sys.executable, '-c', HOLD, '31'], stdin=subprocess.PIPE,
                               stdout=subprocess.PIPE, text=True, env=dict(os.environ))

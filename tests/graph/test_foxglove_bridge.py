@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import roskit
-from test_guidance_nodes import SHORT_PATH
+from bagkit import GAPS_S, START, read_all, write_bag
 
 pytestmark = pytest.mark.ros
 pytest.importorskip('foxglove')
@@ -39,7 +39,7 @@ def _start(node_process, tmp_path, max_steps: int):
     from kcs_sim import constants as c
 
     scenario_file = tmp_path / 'short.yaml'
-    scenario_file.write_text(SHORT_PATH)
+    scenario_file.write_text(roskit.SHORT_PATH_YAML)
     sc = load_scenario(scenario_file)
     bridge = node_process('kcs_foxglove', 'foxglove_bridge',
                           params={'port': 0, 'use_sim_time': True})
@@ -69,16 +69,7 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
     assert url.startswith('ws://127.0.0.1:')
     assert 'loopback only' in bridge.output()
     client = FoxgloveClient(url)
-    assert client.wait_for_channel('/kcs/viz/pose', 30), client.channels()
-    channels = client.channels()
-    for topic, schema in (('/kcs/viz/pose', 'foxglove.PoseInFrame'),
-                          ('/kcs/viz/scene', 'foxglove.SceneUpdate'),
-                          ('/kcs/viz/tf', 'foxglove.FrameTransforms'),
-                          ('/kcs/viz/series', 'kcs.ShipSeries')):
-        assert channels[topic]['schemaName'] == schema, channels
-    assert 'time' in client.server_info.get('capabilities', [])
-    for topic in ('/kcs/viz/pose', '/kcs/viz/scene', '/kcs/viz/series'):
-        client.subscribe(topic)
+    _assert_channels_and_subscribe(client)
     # A second client that vanishes mid-stream must disturb nothing.
     dropper = FoxgloveClient(url)
     assert dropper.wait_for_channel('/kcs/viz/pose', 30)
@@ -102,9 +93,52 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
         (len(client.messages('/kcs/viz/pose')), client.errors)
     assert bridge.alive() and all(p.alive() for p in procs)
 
-    # Every pose the client got equals /kcs/odom of the same simulation time.
-    odom_at = {m.stamp_to_seconds(o.header.stamp): o.pose.pose for o in odom.messages}
     poses = client.messages('/kcs/viz/pose')
+    times, matched = _assert_poses_equal_odom(poses, odom.messages, max_steps)
+    print(f'\nfoxglove client: {len(poses)} poses, {matched} matched /kcs/odom, '
+          f't {times[0]:.1f}..{times[-1]:.1f} s sim time; '
+          f'{len(client.messages("/kcs/viz/scene"))} scene updates, '
+          f'{len(client.messages("/kcs/viz/series"))} series rows; '
+          f'subprotocol {client.subprotocol}')
+    # The graph ran on through the drop: every step, no miss.
+    seq = roskit.states_until(states.messages, max_steps)
+    assert [s.step for s in seq] == list(range(max_steps + 1))
+    assert seq[-1].command_timeouts == 0
+    _assert_series_carry_the_signed_error(client, spin)
+    client.close()
+
+
+def _assert_channels_and_subscribe(client) -> None:
+    """The bridge advertises its four channels with their schemas; subscribe to three."""
+    assert client.wait_for_channel('/kcs/viz/pose', 30), client.channels()
+    channels = client.channels()
+    for topic, schema in (('/kcs/viz/pose', 'foxglove.PoseInFrame'),
+                          ('/kcs/viz/scene', 'foxglove.SceneUpdate'),
+                          ('/kcs/viz/tf', 'foxglove.FrameTransforms'),
+                          ('/kcs/viz/series', 'kcs.ShipSeries')):
+        assert channels[topic]['schemaName'] == schema, channels
+    assert 'time' in client.server_info.get('capabilities', [])
+    for topic in ('/kcs/viz/pose', '/kcs/viz/scene', '/kcs/viz/series'):
+        client.subscribe(topic)
+
+
+def _assert_pose_equals(p, ref) -> None:
+    """A foxglove PoseInFrame equals a geometry_msgs Pose (the quaternion up to its sign)."""
+    assert p.frame_id == 'map'
+    assert p.pose.position.x == pytest.approx(ref.position.x, abs=1e-6)
+    assert p.pose.position.y == pytest.approx(ref.position.y, abs=1e-6)
+    assert abs(p.pose.orientation.z * ref.orientation.z
+               + p.pose.orientation.w * ref.orientation.w) == pytest.approx(1.0, abs=1e-9)
+
+
+def _assert_poses_equal_odom(poses, odom_messages, max_steps: int) -> tuple:
+    """Every pose the client got equals /kcs/odom of the same simulation time, in order.
+
+    Returns (the poses' simulation times [s], how many had an odometry message to match)."""
+    from kcs_common import messages as m
+    from kcs_sim import constants as c
+
+    odom_at = {m.stamp_to_seconds(o.header.stamp): o.pose.pose for o in odom_messages}
     times = []
     matched = 0
     for log_ns, p in poses:
@@ -115,28 +149,20 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
         if ref is None:
             continue
         matched += 1
-        assert p.frame_id == 'map'
-        assert p.pose.position.x == pytest.approx(ref.position.x, abs=1e-6)
-        assert p.pose.position.y == pytest.approx(ref.position.y, abs=1e-6)
-        assert abs(p.pose.orientation.z * ref.orientation.z
-                   + p.pose.orientation.w * ref.orientation.w) == pytest.approx(1.0, abs=1e-9)
-    from kcs_sim import constants as c
+        _assert_pose_equals(p, ref)
     step_s = 0.3 * c.TIME_SCALE_S
     assert all(b > a for a, b in zip(times, times[1:])), 'poses out of order'
     assert times[-1] == pytest.approx(max_steps * step_s, rel=1e-6)   # simulation seconds
     assert matched >= len(poses) - 5, (matched, len(poses), len(odom_at))
-    print(f'\nfoxglove client: {len(poses)} poses, {matched} matched /kcs/odom, '
-          f't {times[0]:.1f}..{times[-1]:.1f} s sim time; '
-          f'{len(client.messages("/kcs/viz/scene"))} scene updates, '
-          f'{len(client.messages("/kcs/viz/series"))} series rows; '
-          f'subprotocol {client.subprotocol}')
-    # The graph ran on through the drop: every step, no miss.
-    seq = roskit.states_until(states.messages, max_steps)
-    assert [s.step for s in seq] == list(range(max_steps + 1))
-    assert seq[-1].command_timeouts == 0
-    # The series carry the signed cross-track error of the ILOS status. The bridge's status
-    # subscription may match after its state subscription on a loaded machine (the rows before
-    # it carry no error); the status history then arrives, and the last step's row carries it.
+    return times, matched
+
+
+def _assert_series_carry_the_signed_error(client, spin) -> None:
+    """The series carry the signed cross-track error of the ILOS status.
+
+    The bridge's status subscription may match after its state subscription on a loaded
+    machine (the rows before it carry no error); the status history then arrives, and the last
+    step's row carries it."""
     def signed_rows():
         return [r for _, r in client.messages('/kcs/viz/series')
                 if r.get('cross_track_error_m', 0.0) != 0.0]
@@ -145,7 +171,6 @@ def test_client_receives_the_ship_pose_equal_to_odom_in_order_with_sim_time(
         client.messages('/kcs/viz/series')[-3:]
     assert all('heading_error_deg' in r for r in signed_rows())
     assert all(math.isfinite(r["heading_error_deg"]) for r in signed_rows())
-    client.close()
 
 
 def test_port_in_use_is_refused_at_start_with_the_port_named(node_process):
@@ -160,9 +185,8 @@ def test_port_in_use_is_refused_at_start_with_the_port_named(node_process):
 
 def _moving_ship_bag(path):
     """A short recording as the recorder writes it: /clock, /kcs/state, /kcs/odom at irregular
-    simulation times (test_replay.GAPS_S) of a ship turning while it sails, and the path."""
+    simulation times (bagkit.GAPS_S) of a ship turning while it sails, and the path."""
     from kcs_common import messages as m
-    from test_replay import GAPS_S, write_bag
 
     times_s = list(np.cumsum([0.0] + GAPS_S) + 100.0)   # the bag starts at 100 s sim time
     items = [('/kcs/path', m.waypoint_path_msg('line', (0.0, 0.0), [[10.0, 0.0], [20.0, 5.0]]),
@@ -180,9 +204,16 @@ def _moving_ship_bag(path):
 
 def _bag_messages(bag):
     """(topic, message) of a bag in bag-time order, as rosbags reads them back."""
-    from test_recorder import _read_all
+    return [(topic, msg) for topic, _, _, msg in sorted(read_all(bag), key=lambda r: r[2])]
 
-    return [(topic, msg) for topic, _, _, msg in sorted(_read_all(bag), key=lambda r: r[2])]
+
+def _assert_scene_track_is(scene, bag_odom) -> None:
+    """The scene's track is the replayed one (the path arrived latched)."""
+    ids = {e.id for e in scene.entities}
+    assert {'ship', 'track', 'path'} <= ids, ids
+    track = next(e for e in scene.entities if e.id == 'track').lines[0].points
+    assert np.array([(q.x, q.y) for q in track]) == pytest.approx(
+        np.array([(r.position.x, r.position.y) for r in bag_odom]), abs=1e-6)
 
 
 def test_replay_through_the_bridge_shows_the_recording_as_if_live(node_process, ros_node,
@@ -194,7 +225,6 @@ def test_replay_through_the_bridge_shows_the_recording_as_if_live(node_process, 
     from foxglove_client import FoxgloveClient
     from kcs_common import messages as m
     from kcs_common.node_utils import QOS_STREAM
-    from test_replay import START
 
     bag, times_s, states = _moving_ship_bag(tmp_path / 'bag')
     bridge = node_process('kcs_foxglove', 'foxglove_bridge',
@@ -224,11 +254,7 @@ def test_replay_through_the_bridge_shows_the_recording_as_if_live(node_process, 
     for (log_ns, p), ref, state in zip(poses, bag_odom, states):
         assert p.timestamp.seconds * 10**9 + p.timestamp.nanos == log_ns
         assert log_ns == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
-        assert p.frame_id == 'map'
-        assert p.pose.position.x == pytest.approx(ref.position.x, abs=1e-6)
-        assert p.pose.position.y == pytest.approx(ref.position.y, abs=1e-6)
-        assert abs(p.pose.orientation.z * ref.orientation.z
-                   + p.pose.orientation.w * ref.orientation.w) == pytest.approx(1.0, abs=1e-9)
+        _assert_pose_equals(p, ref)
     # The replayed /kcs/odom is the bag's, and the test heard it: the same poses.
     assert roskit.wait_until(lambda: len(odom) == len(times_s), 30, executor=spin)
     assert [o.pose.pose.position.x for o in odom.messages] == \
@@ -238,13 +264,7 @@ def test_replay_through_the_bridge_shows_the_recording_as_if_live(node_process, 
     assert roskit.wait_until(lambda: last_ns in client.time_ns, 30, executor=spin), \
         client.time_ns[-5:]
     assert set(client.time_ns) <= clock_ns and client.time_ns == sorted(client.time_ns)
-    # The scene's track is the replayed one (the path arrived latched).
-    scene = client.messages('/kcs/viz/scene')[-1][1]
-    ids = {e.id for e in scene.entities}
-    assert {'ship', 'track', 'path'} <= ids, ids
-    track = next(e for e in scene.entities if e.id == 'track').lines[0].points
-    assert np.array([(q.x, q.y) for q in track]) == pytest.approx(
-        np.array([(r.position.x, r.position.y) for r in bag_odom]), abs=1e-6)
+    _assert_scene_track_is(client.messages('/kcs/viz/scene')[-1][1], bag_odom)
     print(f'\nreplay through the bridge: {len(poses)} poses = the bag\'s {len(times_s)} '
           f'states, t {times_s[0]:.1f}..{times_s[-1]:.1f} s sim time; '
           f'{len(client.time_ns)} time messages')

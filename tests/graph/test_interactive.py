@@ -45,19 +45,8 @@ def _interactive_graph(node_process, bag):
     return sim, others
 
 
-def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
-    from late_steps import SameLateSteps
-
-    from kcs_experiments.compare import analyse_run, clean_samples
-    from kcs_experiments.scenario_runner import run_scenario
-    from kcs_guidance.controllers import PDILOSController
-    from kcs_guidance.paths import load_scenario
-    from kcs_guidance.runner import run_closed_loop
-    from kcs_recording import bag_io
-    from kcs_sim import constants as c
-
-    sc = load_scenario(SCENARIO)
-    bag = tmp_path / 'my_run'
+def _run_interactive(node_process, bag) -> None:
+    """Run the README's interactive graph to the end of the path, the recorder stopped last."""
     sim, others = _interactive_graph(node_process, bag)
     code = sim.wait_exit(600)
     logs = '\n'.join(p.output()[-1500:] for p in [sim] + others)
@@ -68,9 +57,11 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
     path_log = others[0].output()
     assert "ship set to the scenario's start" in path_log, path_log
 
-    data = bag_io.read_run(bag)
-    run = analyse_run(bag)
-    keep = clean_samples(data)[0]        # from the last reset to the step it finished at
+
+def _assert_starts_at_the_scenario(sc, data, run, keep) -> float:
+    """The recording starts at the scenario's start, one state per step; the start error [L]."""
+    from kcs_sim import constants as c
+
     x0, y0 = run.x_L[0], run.y_L[0]
     start_error_L = math.hypot(x0 - sc.start_x_L, y0 - sc.start_y_L)
     heading0 = data.state.heading_rad[keep[0]]
@@ -79,6 +70,16 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
     assert run.path == 'ellipse' and run.controller == 'pd', (run.path, run.controller)
     # One state per step from the reset on, nothing lost.
     assert data.state.step[keep].tolist() == list(range(len(keep))), data.state.step[keep]
+    return start_error_L
+
+
+def _same_late_twin(data, run, keep):
+    """The in-process run with the recording's late steps; its track equals the recording's."""
+    from late_steps import SameLateSteps
+
+    from kcs_guidance.controllers import PDILOSController
+    from kcs_guidance.runner import run_closed_loop
+    from kcs_sim import constants as c
 
     applied_rad = data.state.rudder_command_rad[keep[0] + 1:]
     model = SameLateSteps(PDILOSController(), applied_rad, c.RUDDER_LIMIT_RAD)
@@ -93,6 +94,24 @@ def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
                            f'machine for {SPEED_UP:g}x real time', run.metrics)
     assert same_late.termination == 'finished' and len(same_late.x_L) == len(keep), \
         (same_late.termination, len(same_late.x_L), len(keep))
+    return same_late, late
+
+
+def test_readme_interactive_run_follows_the_scenario(node_process, tmp_path):
+    from kcs_experiments.comparison.loading import analyse_run, clean_samples
+    from kcs_experiments.scenario_runner import run_scenario
+    from kcs_guidance.paths import load_scenario
+    from kcs_recording import bag_io
+    from kcs_sim import constants as c
+
+    sc = load_scenario(SCENARIO)
+    bag = tmp_path / 'my_run'
+    _run_interactive(node_process, bag)
+    data = bag_io.read_run(bag)
+    run = analyse_run(bag)
+    keep = clean_samples(data)[0]        # from the last reset to the step it finished at
+    start_error_L = _assert_starts_at_the_scenario(sc, data, run, keep)
+    same_late, late = _same_late_twin(data, run, keep)
 
     ref = run_scenario(SCENARIO, 'pd', tmp_path / 'lockstep', log=lambda *a: None)
     assert ref['completed'], ref

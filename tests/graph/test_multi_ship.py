@@ -132,7 +132,7 @@ def test_two_namespaced_ships_in_one_graph_equal_their_in_process_runs(node_proc
 
 def _assert_ship1_bag(ros_node, recorder, bag, states, ref, k_end):
     """Ship 1's recorder wrote every state of its own ship under /kcs/state, none of ship 2."""
-    from test_recorder import recorder_has
+    from bagkit import recorder_has
 
     from kcs_recording import bag_io
     from kcs_common import messages as m

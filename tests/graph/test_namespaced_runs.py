@@ -97,7 +97,7 @@ def _in_process(scenario: str, controller: str):
 
 
 def test_namespaced_runs_at_once_equal_their_in_process_runs(lockstep_runs):
-    from kcs_experiments.compare import analyse_run
+    from kcs_experiments.comparison.loading import analyse_run
     from kcs_recording import bag_io
     from kcs_common import messages as m
 
@@ -244,7 +244,7 @@ REALTIME_RUNS = {'ship1': ('/ship1', 'quadrant_1', 'pd'),
 def _check_realtime_ship(name, bag, summary, ns, scenario, controller) -> None:
     from late_steps import SameLateSteps
 
-    from kcs_experiments.compare import analyse_run
+    from kcs_experiments.comparison.loading import analyse_run
     from kcs_drl_agent.controller import DDPGController
     from kcs_guidance.controllers import PDILOSController
     from kcs_guidance.runner import run_closed_loop

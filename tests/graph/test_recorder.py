@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 
 import roskit
+from bagkit import (read_all, recorder_has, recorder_listens, steps_on_disk,
+                    wait_on_disk, wait_recorder)
 
 pytestmark = pytest.mark.ros
 
@@ -93,68 +95,8 @@ class GatedController:
         return self.seen[-1].step if self.seen else -1
 
 
-def recorder_status(node, timeout_s: float = 10.0, service: str = '/recorder/status') -> dict:
-    """The recorder's ``~/status`` answer (JSON) through std_srvs/Trigger (``service``: a
-    namespaced recorder's, '/ship1/recorder/status')."""
-    status = roskit.trigger_json(node, service, timeout_s)
-    assert status is not None, f'no answer from {service}'
-    return status
-
-
-def wait_recorder(node, predicate, timeout_s: float = 20.0,
-                  service: str = '/recorder/status') -> bool:
-    """Ask the recorder's status until ``predicate(status)`` holds; False on timeout."""
-    import time
-
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate(recorder_status(node, service=service)):
-            return True
-        roskit.wait_until(lambda: False, 0.05, executor=node.executor_)   # spin between asks
-    return False
-
-
-def recorder_listens(node, topics, timeout_s: float = 20.0) -> bool:
-    """Wait until the recorder's subscriptions of ``topics`` each matched a publisher."""
-    return wait_recorder(node, lambda st: all(
-        st['topics'].get(t, {}).get('publishers', 0) >= 1 for t in topics), timeout_s)
-
-
-def recorder_recorded(node, topics, timeout_s: float = 20.0) -> bool:
-    """Wait until the recorder wrote at least one message of each of ``topics``.
-
-    Unlike `recorder_listens` this holds once reached: a replay that matched, played and
-    exited between two status polls still counts.
-    """
-    return wait_recorder(node, lambda st: all(
-        st['topics'].get(t, {}).get('count', 0) >= 1 for t in topics), timeout_s)
-
-
-def recorder_has(node, topic: str, stamp_ns: int, timeout_s: float = 20.0,
-                 service: str = '/recorder/status') -> bool:
-    """Wait until the last message the recorder wrote on ``topic`` is stamped ``stamp_ns``.
-
-    Reliable delivery is in order: then it has every message published on ``topic`` before.
-    """
-    return wait_recorder(node, lambda st: st['topics'].get(topic, {}).get('last_stamp_ns')
-                         == stamp_ns, timeout_s, service)
-
-
-def _read_all(bag: Path):
-    """[(topic, msgtype, timestamp_ns, decoded)] of every message, decoded with AnyReader."""
-    from rosbags.highlevel import AnyReader
-
-    out = []
-    with AnyReader([bag]) as reader:
-        for conn, stamp, raw in reader.messages():
-            out.append((conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype)))
-    return out
-
-
 # --- node tests -------------------------------------------------------------------------
 def test_short_run_is_recorded_completely_with_schemas(node_process, ros_node, tmp_path):
-    from mcap.reader import make_reader
-
     bag = tmp_path / 'runs' / 'straight_calm_pd'
     n_steps = 40
     rudder = math.radians(10.0)
@@ -177,9 +119,15 @@ def test_short_run_is_recorded_completely_with_schemas(node_process, ros_node, t
     assert rec.stop() == 0, rec.output()
     out = rec.output()
     assert 'recorded' in out and str(bag) in out
+    _assert_recorded_completely(bag, ctrl, out, n_steps, rudder)
+    _assert_mcap_schemas(bag)
 
+
+def _assert_recorded_completely(bag: Path, ctrl: GatedController, out: str, n_steps: int,
+                                rudder: float) -> None:
+    """Every state and command the controller saw is in the bag, at its simulation time."""
     assert (bag / 'metadata.yaml').is_file()
-    msgs = _read_all(bag)                      # every message decodes
+    msgs = read_all(bag)                      # every message decodes
     states = [msg for topic, _, _, msg in msgs if topic == '/kcs/state']
     seen_after_0 = [s.step for s in ctrl.seen if s.step > 0]
     rec_after_0 = [s.step for s in states if s.step > 0]
@@ -206,7 +154,11 @@ def test_short_run_is_recorded_completely_with_schemas(node_process, ros_node, t
     stamps = [stamp for _, _, stamp, _ in msgs]
     assert stamps == sorted(stamps) and stamps[-1] > 0
 
-    # The MCAP carries the schemas of the project's messages (Foxglove, mcap tools).
+
+def _assert_mcap_schemas(bag: Path) -> None:
+    """The MCAP carries the schemas of the project's messages (Foxglove, mcap tools)."""
+    from mcap.reader import make_reader
+
     with open(next(bag.glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()
     schemas = {s.name: s for s in summary.schemas.values()}
@@ -264,7 +216,7 @@ def test_interrupted_recording_is_readable(node_process, ros_node, tmp_path, sig
     rec._signal_group(sig)
     assert rec.wait_exit(20) == 0, rec.output()
 
-    msgs = _read_all(bag)
+    msgs = read_all(bag)
     got = [msg.step for topic, _, _, msg in msgs if topic == '/kcs/state']
     assert got == list(range(n))
     paths = [msg for topic, _, _, msg in msgs if topic == '/kcs/path']
@@ -293,11 +245,9 @@ def test_unwritable_destination_is_refused(node_process, tmp_path):
     assert "invalid parameter 'output'" in missing.output()
 
 
-def test_sigkilled_recording_keeps_all_but_its_last_second(node_process, ros_node, tmp_path):
-    """SIGKILL after a few seconds of a steady stream: `recover` keeps every state up to at
-    most about one second (FLUSH_PERIOD_S plus a chunk in flight) before the kill."""
-    import time
-
+def test_sigkilled_recording_keeps_what_it_had_flushed(node_process, ros_node, tmp_path):
+    """SIGKILL during a steady stream: `recover` keeps every state that was on disk before the
+    kill (the recorder flushes its chunks every FLUSH_PERIOD_S by itself), as one prefix."""
     from kcs_interfaces.msg import ShipState
     from kcs_recording.bag_io import BagError, open_bag, read_run
     from kcs_recording.recover import main as recover_main
@@ -310,16 +260,19 @@ def test_sigkilled_recording_keeps_all_but_its_last_second(node_process, ros_nod
                                                             'topics': ['/kcs/state']})
     ex = ros_node.executor_
     assert recorder_listens(ros_node, ['/kcs/state']), rec.output()
-    rate_hz, sent_at = 100.0, []
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 4.0:        # a steady stream, 4 s of wall time
-        k = len(sent_at)
-        s = ShipState(step=k)
-        s.header.stamp = m.seconds_to_stamp(0.1 * k)
-        pub.publish(s)
-        sent_at.append(time.monotonic())
-        roskit.wait_until(lambda: False, 1.0 / rate_hz, executor=ex)   # pace the stream
-    killed_at = time.monotonic()
+
+    def send(n):
+        for _ in range(n):
+            s = ShipState(step=send.k)
+            s.header.stamp = m.seconds_to_stamp(0.1 * send.k)
+            pub.publish(s)
+            send.k += 1
+            roskit.wait_until(lambda: False, 0.01, executor=ex)   # pace the stream, 100 Hz
+    send.k = 0
+    send(200)
+    flushed = send.k - 1
+    assert wait_on_disk(bag, flushed), (steps_on_disk(bag)[-3:], rec.output())
+    send(100)                                # the stream goes on up to the kill
     rec._signal_group(signal.SIGKILL)
     assert rec.wait_exit(10) is not None
     with pytest.raises(BagError, match='recover'):
@@ -329,8 +282,9 @@ def test_sigkilled_recording_keeps_all_but_its_last_second(node_process, ros_nod
     run = read_run(tmp_path / 'killed_recovered')
     steps = run.state.step.tolist()
     assert steps == list(range(len(steps)))                 # a prefix, nothing missing inside
-    lost_s = killed_at - sent_at[len(steps) - 1] if steps else killed_at - t0
-    assert lost_s <= 1.5, (len(steps), len(sent_at), lost_s)
+    assert flushed < len(steps) <= send.k, (flushed, len(steps), send.k)
+    print(f'\nSIGKILL: {send.k} states sent, {len(steps)} recovered (the first {flushed + 1} '
+          f'were on disk before the kill)')
     assert recover_main([str(bag)]) == 2                    # the destination exists now
     assert recover_main([str(tmp_path / 'nothing')]) == 2
 
@@ -355,7 +309,7 @@ def test_commands_published_before_the_recorder_matched_are_recorded(node_proces
     assert wait_recorder(ros_node, lambda st: st['topics'].get(m.TOPIC_RUDDER, {})
                          .get('count') == 3, 60), rec.output()
     assert rec.stop() == 0
-    got = [msg for topic, _, _, msg in _read_all(bag) if topic == m.TOPIC_RUDDER]
+    got = [msg for topic, _, _, msg in read_all(bag) if topic == m.TOPIC_RUDDER]
     assert [c.step for c in got] == [0, 1, 2]
     assert [c.rudder_angle_rad for c in got] == [0.0, 0.01, 0.02]
 

@@ -9,68 +9,9 @@ from pathlib import Path
 import pytest
 
 import roskit
+from bagkit import GAPS_S, START, read_all, recorder_has, state_bag, write_bag
 
 pytestmark = pytest.mark.ros
-
-
-def type_name(msg) -> str:
-    """``pkg/msg/Name`` of an rclpy message instance."""
-    cls = type(msg)
-    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
-
-
-def write_bag(path: Path, items, latched=('/kcs/path',)) -> Path:
-    """A rosbag2 MCAP folder of ``items`` = [(topic, rclpy message, bag timestamp ns)].
-
-    Written like the recorder writes: rosbags Writer, project typestore, CDR from rclpy.
-    """
-    from rclpy.serialization import serialize_message
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    from kcs_recording.bag_io import project_typestore
-
-    store = project_typestore()
-    conns = {}
-    forever = QosTime(9223372036, 854775807)
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        for topic, msg, stamp_ns in items:
-            if topic not in conns:
-                durability = QosDurability.TRANSIENT_LOCAL if topic in latched \
-                    else QosDurability.VOLATILE
-                qos = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, durability,
-                          forever, forever, QosLiveliness.AUTOMATIC, forever, False)
-                conns[topic] = writer.add_connection(topic, type_name(msg), typestore=store,
-                                                     offered_qos_profiles=[qos])
-            writer.write(conns[topic], int(stamp_ns), serialize_message(msg))
-    return path
-
-
-#: Irregular gaps [s of simulation time] so that the replayed spacing has a pattern to keep.
-GAPS_S = [0.5, 2.0, 0.5, 0.5, 4.0, 1.0, 0.5, 3.0, 0.5, 2.5, 0.5, 1.5]
-
-
-def state_bag(path: Path) -> tuple:
-    """A bag of /clock + /kcs/state at irregular times, and the latched path; (path, times)."""
-    from kcs_interfaces.msg import ShipState
-    from kcs_common import messages as m
-
-    times = [0.0]
-    for gap in GAPS_S:
-        times.append(times[-1] + gap)
-    items = [('/kcs/path', m.waypoint_path_msg('line', (0.0, 0.0), [[10.0, 0.0], [20.0, 0.0]]),
-              0)]
-    for k, t in enumerate(times):
-        ns = int(round(t * 1e9))
-        state = ShipState(step=k, x_north_m=100.0 * k, controller='pd')
-        state.header.stamp = m.seconds_to_stamp(t)
-        items += [('/clock', m.clock_msg(t), ns), ('/kcs/state', state, ns)]
-    return write_bag(path, items), times
-
-
-#: Replay starts once the test's subscribers matched (at most 30 s later).
-START = {'wait_for_subscribers': 1, 'start_delay_s': 30.0}
 
 
 class Listener:
@@ -252,7 +193,6 @@ def test_replay_refuses_missing_and_truncated_bags(node_process, good_bag, tmp_p
 
 def test_recorded_run_replays_into_an_identical_recording(node_process, ros_node, tmp_path):
     """Replay a bag while recording it: the second bag holds the same messages and times."""
-    from test_recorder import _read_all, recorder_has
 
     bag, times = state_bag(tmp_path / 'first')
     rec = node_process('kcs_recording', 'recorder', params={'output': str(tmp_path / 'second')})
@@ -265,6 +205,6 @@ def test_recorded_run_replays_into_an_identical_recording(node_process, ros_node
     assert 'starting without' not in rep.output(), rep.output()
     assert rec.stop() == 0
     # Same messages at the same bag times (ties of different topics in any order).
-    first = sorted((stamp, topic, t) for topic, t, stamp, _ in _read_all(bag))
-    second = sorted((stamp, topic, t) for topic, t, stamp, _ in _read_all(tmp_path / 'second'))
+    first = sorted((stamp, topic, t) for topic, t, stamp, _ in read_all(bag))
+    second = sorted((stamp, topic, t) for topic, t, stamp, _ in read_all(tmp_path / 'second'))
     assert second == first

@@ -153,7 +153,7 @@ def daemon_stopped():
 
 
 def _simulator(node_process, ros_node):
-    from test_introspection import start_simulator
+    from simkit import start_simulator
     return start_simulator(node_process, ros_node)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import roskit
-from test_simulator_node import ScriptedController
+from simkit import ScriptedController
 
 pytestmark = pytest.mark.ros
 

@@ -1,16 +1,18 @@
-"""Tests of `kcs_experiments.compare` on recordings built in the test with known values."""
+"""Tests of `kcs_experiments.compare` and its parts (kcs_experiments.comparison), on
+recordings built in the test with known values."""
 from __future__ import annotations
 
 import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from test_replay import write_bag
+from bagkit import write_bag
 
 DT_S = 5.587936818          # the simulator's step period (0.3 L/U)
 N = 41                      # samples: x from 0 to 20 L in steps of 0.5 L
@@ -18,7 +20,7 @@ START_L = (0.0, 0.0)
 WAYPOINTS_L = [[10.0, 0.0], [20.0, 0.0]]   # a straight path due north
 
 
-def straight_run(path, offset_east_L, rudder_deg, controllers=None):
+def straight_run(path, offset_east_L, rudder_deg, controllers=None, extra=()):
     """A recording of a ship running north parallel to the path, ``offset_east_L`` beside it."""
     from kcs_interfaces.msg import ShipState
     from kcs_common import messages as m
@@ -34,7 +36,7 @@ def straight_run(path, offset_east_L, rudder_deg, controllers=None):
                       controller=controllers(k) if controllers else 'pd')
         s.header.stamp = m.seconds_to_stamp(t)
         items += [('/clock', m.clock_msg(t), ns), ('/kcs/state', s, ns)]
-    return write_bag(path, items)
+    return write_bag(path, sorted(items + list(extra), key=lambda item: item[2]))
 
 
 @pytest.fixture
@@ -66,15 +68,9 @@ def runs(tmp_path):
     return root
 
 
-def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
-    from kcs_experiments.compare import main
-
-    out = tmp_path / 'report'
-    assert main(['--runs', str(runs), '--out', str(out)]) == 0
-    summary = json.loads((out / 'summary.json').read_text())
-    cases = {c['controller']: c for c in summary['cases']}
+def _assert_known_cases(cases: dict) -> None:
+    """The three recorded runs' numbers, as built by the `runs` fixture."""
     assert set(cases) == {'pd', 'ddpg', 'pd->ddpg'}
-
     pd, ddpg, swap = cases['pd'], cases['ddpg'], cases['pd->ddpg']
     assert (pd['path'], pd['wind']) == ('line', 'calm') == (ddpg['path'], ddpg['wind'])
     assert pd['bag'].endswith('line_calm_pd') and pd['labels_from'] == 'folder name'
@@ -100,6 +96,32 @@ def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
     assert swap['swaps'] == [{'at_time_s': pytest.approx(19 * DT_S), 'at_step': 19,
                               'from': 'pd', 'to': 'ddpg', 'source': 'ShipState.controller'}]
 
+
+def _assert_figures_drawn(out: Path, report: str) -> None:
+    """The trajectory and time-series figures exist, are linked, and show both controllers."""
+    from matplotlib.image import imread
+
+    for name in ('line_calm_trajectory.png', 'line_calm_timeseries.png'):
+        png = out / name
+        assert png.is_file() and png.stat().st_size > 20_000, name
+        assert f'({name})' in report
+        image = imread(png)[..., :3]
+        colours = np.unique((image.reshape(-1, 3) * 255).astype(np.uint8), axis=0)
+        assert len(colours) > 50 and image.std() > 0.05, name   # lines, text: not blank
+        # Both controllers' colours are drawn (matplotlib tab:blue and tab:red).
+        for rgb in ((31, 119, 180), (214, 39, 40)):
+            close = np.all(np.abs(colours.astype(int) - rgb) <= 3, axis=1)
+            assert close.any(), (name, rgb)
+
+
+@pytest.mark.slow
+def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
+    from kcs_experiments.compare import main
+
+    out = tmp_path / 'report'
+    assert main(['--runs', str(runs), '--out', str(out)]) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    _assert_known_cases({c['controller']: c for c in summary['cases']})
     (comp,) = summary['comparisons']
     rel = comp['relative_difference_pct']
     assert rel['rms_cte_L'] == pytest.approx(-75.0)
@@ -115,24 +137,12 @@ def test_report_numbers_from_known_recordings(runs, tmp_path, capsys):
     assert 'logs' not in report.split('## All runs')[1].split('## Skipped')[0]
     printed = capsys.readouterr().out
     assert '| RMS cross-track error [L] | 1.000 | 0.250 | -75.0 % |' in printed
-
-    for name in ('line_calm_trajectory.png', 'line_calm_timeseries.png'):
-        png = out / name
-        assert png.is_file() and png.stat().st_size > 20_000, name
-        assert f'({name})' in report
-        from matplotlib.image import imread
-
-        image = imread(png)[..., :3]
-        colours = np.unique((image.reshape(-1, 3) * 255).astype(np.uint8), axis=0)
-        assert len(colours) > 50 and image.std() > 0.05, name   # lines, text: not blank
-        # Both controllers' colours are drawn (matplotlib tab:blue and tab:red).
-        for rgb in ((31, 119, 180), (214, 39, 40)):
-            close = np.all(np.abs(colours.astype(int) - rgb) <= 3, axis=1)
-            assert close.any(), (name, rgb)
+    _assert_figures_drawn(out, report)
 
 
 def test_name_parsing_and_relative_difference():
-    from kcs_experiments.compare import parse_run_name, relative_difference_pct
+    from kcs_experiments.comparison.analysis import relative_difference_pct
+    from kcs_experiments.comparison.loading import parse_run_name
 
     assert parse_run_name('ellipse_calm_pd') == ('ellipse', 'calm', 'pd')
     assert parse_run_name('quadrant_1_wind_ddpg') == ('quadrant_1', 'wind', 'ddpg')
@@ -150,9 +160,43 @@ def test_cli_refuses_an_empty_runs_folder(tmp_path):
     assert 'nothing to compare' in res.stderr and str(tmp_path / 'empty') in res.stderr
 
 
+def test_several_run_folders_and_links_to_runs_are_compared_once_each(tmp_path, capsys):
+    from kcs_experiments.compare import main
+
+    first, second, elsewhere = tmp_path / 'first', tmp_path / 'second', tmp_path / 'elsewhere'
+    for folder in (first, second, elsewhere):
+        folder.mkdir()
+    straight_run(first / 'line_calm_pd', 1.0, lambda k: 5.0)
+    straight_run(elsewhere / 'line_calm_ddpg', -0.25, lambda k: 2.0)
+    # `second` holds only links: one to a run kept elsewhere, one back to a run of `first`
+    # (the same recording reached twice counts once), and a link to its own parent (a loop).
+    (second / 'picked_ddpg').symlink_to(elsewhere / 'line_calm_ddpg')
+    (second / 'again_pd').symlink_to(first / 'line_calm_pd')
+    (second / 'loop').symlink_to(tmp_path)
+    out = tmp_path / 'report'
+    assert main(['--runs', str(first), str(second), '--out', str(out)]) == 0
+    cases = json.loads((out / 'summary.json').read_text())['cases']
+    assert sorted(c['controller'] for c in cases) == ['ddpg', 'pd']
+    assert sorted(Path(c['bag']).name for c in cases) == ['line_calm_ddpg', 'line_calm_pd']
+    (comp,) = json.loads((out / 'summary.json').read_text())['comparisons']
+    assert comp['relative_difference_pct']['rms_cte_L'] == pytest.approx(-75.0)
+    # A run folder given as a link works as the folder itself (runs/latest).
+    (tmp_path / 'latest').symlink_to(first)
+    assert main(['--runs', str(tmp_path / 'latest'), '--out', str(tmp_path / 'r2')]) == 0
+    assert json.loads((tmp_path / 'r2' / 'summary.json').read_text())['cases'][0][
+        'controller'] == 'pd'
+    capsys.readouterr()
+    # Several folders and no --out: where to write is not guessed.
+    assert main(['--runs', str(first), str(second)]) == 2
+    assert '--out is needed with several --runs folders' in capsys.readouterr().err
+    assert main(['--runs', str(first), str(tmp_path / 'nope'), '--out', str(out)]) == 2
+    assert f"{tmp_path / 'nope'}: no such folder" in capsys.readouterr().err
+
+
 def test_a_swap_recorded_by_hand_is_labelled_as_a_swap(tmp_path):
     """No run.yaml, a folder name that says nothing: labels from the recording alone."""
-    from kcs_experiments.compare import analyse_run, controller_label, path_label_of
+    from kcs_experiments.comparison.loading import analyse_run, path_label_of
+    from kcs_experiments.comparison.tables import controller_label
 
     bag = straight_run(tmp_path / 'my_run', 0.5, lambda k: 1.0,
                        controllers=lambda k: 'none' if k == 0 else ('pd' if k < 10 else 'ddpg'))
@@ -172,7 +216,7 @@ def test_signed_error_heading_error_and_wind_of_a_recording(tmp_path):
     """East of a northbound path is starboard (+); a heading 5 deg east of north is +5 deg;
     the recorded wind comes back as its mean (speed, FROM direction)."""
     from kcs_interfaces.msg import ShipState
-    from kcs_experiments.compare import analyse_run
+    from kcs_experiments.comparison.loading import analyse_run
     from kcs_common import messages as m
     from kcs_sim.constants import L_M, U_DES_MPS
 
@@ -198,7 +242,7 @@ def test_a_reset_at_step_zero_starts_the_compared_run(tmp_path):
     """An interactive recording: state 0 at the origin (re-offered), then the path node's
     reset to another start at step 0 and time 0: the comparison uses the part after it."""
     from kcs_interfaces.msg import ShipState
-    from kcs_experiments.compare import analyse_run
+    from kcs_experiments.comparison.loading import analyse_run
     from kcs_recording import bag_io
     from kcs_common import messages as m
     from kcs_sim.constants import L_M, U_DES_MPS
@@ -219,3 +263,93 @@ def test_a_reset_at_step_zero_starts_the_compared_run(tmp_path):
     run = analyse_run(bag)
     assert run.x_L[0] == 0.0 and run.y_L[0] == 0.0 and len(run.time_s) == N
     assert run.metrics['rms_cte_L'] == pytest.approx(0.0, abs=1e-12)
+
+
+def _in_process_bag(folder, scenario: str, controller, name: str):
+    """A recording of an in-process run of ``scenario``: its path, clock and ship states."""
+    from kcs_common import messages as m
+    from kcs_guidance.paths import load_scenario
+    from kcs_guidance.runner import run_closed_loop
+
+    sc = load_scenario(scenario)
+    res = run_closed_loop(scenario, controller)
+    wind_from_rad = math.radians(res.wind_from_deg) if res.wind_speed_mps else 0.0
+    items = [('/kcs/path', m.waypoint_path_msg(sc.name, sc.start_xy_L, sc.waypoints_L), 0)]
+    for k, (t, s) in enumerate(zip(res.time_s, res.states_nd)):
+        ns = int(round(t * 1e9))
+        state = m.ship_state_msg(s, step=k, time_s=t, rudder_command_rad=0.0, controller=name,
+                                 wind_speed_mps=res.wind_speed_mps, wind_from_rad=wind_from_rad)
+        items += [('/clock', m.clock_msg(t), ns), ('/kcs/state', state, ns)]
+    return write_bag(folder / f'{scenario}_{name}', items)
+
+
+def test_the_wind_label_is_clear_of_the_inset_and_inside_the_chart(tmp_path):
+    """The eight in wind, PD-ILOS against DDPG: the inset (with its tick labels and title) once
+    covered the wind's label; now both are measured as drawn."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from kcs_drl_agent.controller import DDPGController
+    from kcs_experiments.comparison.figures import trajectory_figure
+    from kcs_experiments.comparison.loading import analyse_run
+    from kcs_guidance.controllers import PDILOSController
+
+    runs = [analyse_run(_in_process_bag(tmp_path, 'eight_wind', PDILOSController(), 'pd')),
+            analyse_run(_in_process_bag(tmp_path, 'eight_wind', DDPGController.from_file(),
+                                        'ddpg'))]
+    fig = trajectory_figure(('eight', 'wind'), runs, {})
+    try:
+        renderer = fig.canvas.get_renderer()
+        ax = fig.axes[0]
+        (inset,) = ax.child_axes
+        inset_box = inset.get_tightbbox(renderer)
+        chart_box = ax.get_window_extent(renderer)
+        (label,) = [t for t in ax.texts if t.get_text().startswith('wind 20.0 m/s from 270')]
+        label.draw(renderer)
+        box = label.get_bbox_patch().get_window_extent(renderer)
+        assert not box.overlaps(inset_box), (box, inset_box)
+        assert chart_box.x0 <= box.x0 and box.x1 <= chart_box.x1, (box, chart_box)
+        assert chart_box.y0 <= box.y0 and box.y1 <= chart_box.y1, (box, chart_box)
+    finally:
+        plt.close(fig)
+
+
+def test_a_swap_run_is_dashed_so_the_run_it_follows_shows_through(runs, tmp_path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from kcs_experiments.comparison.figures import trajectory_figure
+    from kcs_experiments.comparison.loading import analyse_run
+
+    case_runs = [analyse_run(runs / 'line_calm_pd'), analyse_run(runs / 'swap_run')]
+    fig = trajectory_figure(('line', 'calm'), case_runs, {})
+    try:
+        lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+        assert lines['PD-ILOS'].get_linestyle() == '-'
+        assert lines['PD-ILOS -> DDPG'].get_linestyle() == '--'
+    finally:
+        plt.close(fig)
+
+
+def test_a_path_the_controller_finished_but_not_within_the_circles_says_why(tmp_path):
+    """PD-ILOS reports the path finished (its own switching circles) while the ship passed its
+    waypoints 1 L off: 'completed' is no, and the report says which rule says what."""
+    from kcs_interfaces.msg import GuidanceStatus
+    from kcs_common import messages as m
+    from kcs_experiments.comparison.loading import analyse_run
+
+    statuses = []
+    for k in range(N):
+        status = GuidanceStatus(step=k, finished=k == N - 1)
+        status.header.stamp = m.seconds_to_stamp(k * DT_S)
+        statuses.append((m.TOPIC_GUIDANCE, status, int(round(k * DT_S * 1e9))))
+    run = analyse_run(straight_run(tmp_path / 'line_calm_pd', 1.0, lambda k: 5.0,
+                                   extra=statuses))
+    assert run.completed is False and run.metrics['waypoints_reached'] == 0
+    assert any(note.startswith('pd reported the path finished (its own switching rule), but '
+                               '0 of 2 waypoints were passed within 0.5 L') for note in run.notes), \
+        run.notes
+    quiet = analyse_run(straight_run(tmp_path / 'quiet', 1.0, lambda k: 5.0))   # no status
+    assert not any('reported the path finished' in note for note in quiet.notes)

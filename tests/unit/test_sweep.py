@@ -22,6 +22,7 @@ def _write(tmp_path, text, name="s.yaml"):
     return p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text, field", [
     ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\nsedes: [1]\n", "field 'sedes': unknown key"),
     ("base: training/configs/ddpg_paper.yaml\nseeds: [0]\ngrid: {}\n", "field 'grid': Dictionary should have at least 1 item"),
@@ -120,6 +121,7 @@ def _is_loopback(hex_addr: str) -> bool:
 # interrupt 180 s, the resumed run 600 s), which name what was slow with the sweep's stderr.
 # It takes about 1 min quiet, with one core busy and (its trials at niceness 0) with both
 # cores busy; with Ray's default nice 15 for the trials, both cores busy took 6-7 min.
+@pytest.mark.slow
 @pytest.mark.timeout(1200)
 def test_sweep_on_embedded_ray_resumes_and_reports_failures(tmp_path):
     tiny = ", ".join(f"{k}: {v}" for k, v in _TINY.items())
@@ -137,6 +139,21 @@ configs:
 """)
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "training.sweep", str(p), "--out", str(out), "--num-cpus", "2"]
+    own_niceness, sockets, workers, done_before = _run_and_interrupt(cmd, out)
+    assert sockets and all(_is_loopback(a) for a in sockets), sockets
+    # the trials run at the sweep command's own priority, not Ray's nice 15 (training/sweep.py)
+    assert workers and set(workers.values()) == {own_niceness}, (own_niceness, workers)
+    assert "paper_s0" in done_before and not (out / "trials" / "locks_s0").exists()
+    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
+    assert second.returncode == 1, second.stderr[-3000:]    # the 'locks' trials failed
+    _assert_resumed_sweep(out, done_before)
+
+
+def _run_and_interrupt(cmd: list, out: Path) -> tuple:
+    """Start the sweep, watch its process tree until the 'slow' trial logs, then Ctrl-C it.
+
+    Returns (the sweep's niceness, the listening sockets and the Ray workers' niceness seen
+    meanwhile, {finished trial: its summary's mtime_ns})."""
     first = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True, start_new_session=True)
     sockets, workers = [], {}
@@ -157,12 +174,11 @@ configs:
     finally:
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
-    assert sockets and all(_is_loopback(a) for a in sockets), sockets
-    # the trials run at the sweep command's own priority, not Ray's nice 15 (training/sweep.py)
-    assert workers and set(workers.values()) == {own_niceness}, (own_niceness, workers)
-    assert "paper_s0" in done_before and not (out / "trials" / "locks_s0").exists()
-    second = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
-    assert second.returncode == 1, second.stderr[-3000:]    # the 'locks' trials failed
+    return own_niceness, sockets, workers, done_before
+
+
+def _assert_resumed_sweep(out: Path, done_before: dict) -> None:
+    """The resumed sweep's results: every trial accounted for, the finished ones not re-run."""
     res = json.loads((out / "sweep.json").read_text())
     rows = {(r["config"], r["seed"]): r for r in res["seeds"]}
     assert set(rows) == {(c, s) for c in ("paper", "slow", "locks") for s in (0, 1)}

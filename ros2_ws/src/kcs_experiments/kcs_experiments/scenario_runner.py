@@ -317,7 +317,7 @@ def recorded_swap(bag: Path, requested: dict, log=print) -> Optional[dict]:
     """The swap as the recording shows it: the step where the new controller's first command
     applied (`compare.controller_swaps`), so that run.yaml, the demo and the report agree;
     None if it shows none, ``requested`` if it cannot be read."""
-    from kcs_experiments.compare import controller_swaps
+    from kcs_experiments.comparison.loading import controller_swaps
     from kcs_recording import bag_io
 
     try:
