@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Optional
 
 from geometry_msgs.msg import PoseStamped
 from kcs_interfaces.msg import WaypointPath
@@ -44,6 +45,10 @@ PARAMS = [
 ]
 
 WAIT_LOG_PERIOD_S = 5.0   # wall seconds between "waiting for the simulator" lines
+#: Wall seconds of discovery before a reset service not seen in the graph counts as absent: a
+#: simulator already running is discovered within a few 100 ms on loopback (seconds when
+#: the machine is loaded), and until then the node knows nothing of it.
+DISCOVERY_GRACE_S = 5.0
 #: Wall seconds without an answer before the reset is asked again. The simulator may have
 #: served it and its response been dropped ("failed to send response (timeout)": the
 #: service's writer had not matched this client's reader yet). The project's Fast DDS profile
@@ -75,6 +80,19 @@ def start_request(scenario: Scenario) -> Reset.Request:
                          y_east_m=float(scenario.start_y_L * c.L_M),
                          heading_rad=float(scenario.start_psi_rad),
                          surge_mps=float(scenario.start_u_nd * c.U_DES_MPS))
+
+
+def waiting_line(service: str, server_in_graph: bool, waited_s: float) -> Optional[str]:
+    """What to say while ``service`` does not answer yet, None for nothing.
+
+    A server the graph shows is up and still being matched (say so, not "start it"); one the
+    graph does not show after ``DISCOVERY_GRACE_S`` of discovery is not running.
+    """
+    if server_in_graph:
+        return f'{service} is up: waiting for its connection to complete'
+    if waited_s < DISCOVERY_GRACE_S:
+        return None
+    return f'no {service} yet: start the simulator (or set_start:=false)'
 
 
 def start_text(scenario: Scenario) -> str:
@@ -116,6 +134,7 @@ class PathNode(Node):
         self._future = None
         self._asked_at = -math.inf
         self._last_wait_log = -math.inf
+        self._waiting_since = time.monotonic()
         self._timer = self.create_timer(0.2, self._try_reset)
         log.info(f"waiting for {self._service} to set the ship's start")
 
@@ -130,11 +149,7 @@ class PathNode(Node):
         service = self._service
         if self._future is None:
             if not self.client.service_is_ready():
-                now = time.monotonic()
-                if now - self._last_wait_log >= WAIT_LOG_PERIOD_S:
-                    self._last_wait_log = now
-                    self.get_logger().info(f'no {service} yet: start the simulator '
-                                           '(or set_start:=false)')
+                self._log_waiting(service)
                 return
             self._future = self.client.call_async(start_request(self.scenario))
             self._asked_at = time.monotonic()
@@ -156,6 +171,17 @@ class PathNode(Node):
             self.get_logger().error(f'{service} refused the start ({why}); the path is '
                                     'published, the ship starts where the simulator put it')
             self._publish_path('start not set')
+
+    def _log_waiting(self, service: str) -> None:
+        """Say, at most every WAIT_LOG_PERIOD_S, why the reset is not asked yet."""
+        now = time.monotonic()
+        if now - self._last_wait_log < WAIT_LOG_PERIOD_S:
+            return
+        in_graph = self.count_services(service) > 0    # servers only (our client is listed too)
+        line = waiting_line(service, in_graph, now - self._waiting_since)
+        if line is not None:
+            self._last_wait_log = now
+            self.get_logger().info(line)
 
 
 def main(args=None) -> int:
