@@ -46,6 +46,39 @@ def test_nested_aliases_give_a_short_message_fast(tmp_path):
     assert len(str(info.value)) < 400, len(str(info.value))
 
 
+def test_a_file_nested_thousands_deep_is_refused_naming_the_nesting(tmp_path):
+    from kcs_common.config_io import MAX_NESTING
+
+    p = tmp_path / "deep.yaml"
+    p.write_text("description: x\npath: {waypoints_L: " + "[" * 5000 + "]" * 5000 + "}\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(p)
+    assert info.value.field == "<file>"
+    assert f"nested more than {MAX_NESTING} levels deep (line 2)" in info.value.problem
+    ok = tmp_path / "just.yaml"                      # the limit itself is accepted
+    ok.write_text("a: " + "[" * (MAX_NESTING - 1) + "]" * (MAX_NESTING - 1) + "\n")
+    assert read_yaml_file(ok)["a"] is not None
+
+
+@pytest.mark.parametrize("command", [
+    ["-m", "kcs_experiments.scenario_runner", "--scenario", "{file}", "--out", "{out}"],
+    ["-m", "training.evaluate", "--scenario-files", "{file}", "--controllers", "pd"],
+])
+def test_the_clis_refuse_a_deep_scenario_file_with_exit_2_not_a_traceback(tmp_path, command):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    p = tmp_path / "deep.yaml"
+    p.write_text("path: {waypoints_L: " + "[" * 5000 + "]" * 5000 + "}\n")
+    args = [a.format(file=p, out=tmp_path / "run") for a in command]
+    res = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120,
+                         cwd=Path(__file__).resolve().parents[2])
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert "Traceback" not in res.stderr and len(res.stderr) < 1000, res.stderr[-2000:]
+    assert f"{p}: field '<file>': lists and mappings nested more than" in res.stderr
+
+
 def test_file_over_the_size_limit_is_refused_before_parsing(tmp_path):
     p = tmp_path / "huge.yaml"
     p.write_text("path: {waypoints_L: [" + ", ".join(["[1.0, 2.0]"] * 120_000) + "]}\n")

@@ -23,6 +23,9 @@ import yaml
 
 DEFAULT_MAX_BYTES = 1_000_000   #: largest YAML file read by default [bytes] (1 MB)
 QUOTE_LIMIT = 80                #: longest quoted value in an error message [characters]
+#: Deepest nesting of lists and mappings in a file a person edits (the project's need 4): the
+#: YAML composer and pydantic recurse per level, and Python's stack ends near 1,000 levels.
+MAX_NESTING = 100
 
 PathLike = Union[str, os.PathLike]
 M = TypeVar("M")
@@ -95,9 +98,28 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                                  _construct_unique_mapping)
 
 
-def parse_yaml(text: str, source: str) -> Any:
-    """Parse YAML text with the safe, duplicate-refusing loader; ``ConfigError`` on bad YAML."""
+def _check_nesting(text: str, source: str, max_depth: int) -> None:
+    """``ConfigError`` when lists and mappings nest deeper than ``max_depth`` in ``text``.
+
+    Read from the parser's event stream, which keeps its own stack (no recursion), so that a
+    file nested thousands of levels deep is refused before anything recurses over it.
+    """
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > max_depth:
+                raise ConfigError(source, "<file>", f"lists and mappings nested more than "
+                                  f"{max_depth} levels deep (line {event.start_mark.line + 1})")
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+
+
+def parse_yaml(text: str, source: str, max_depth: int = MAX_NESTING) -> Any:
+    """Parse YAML text with the safe, duplicate-refusing loader; ``ConfigError`` on bad YAML
+    or on lists and mappings nested more than ``max_depth`` levels deep."""
     try:
+        _check_nesting(text, source, max_depth)
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<file>", f"not valid YAML: {str(exc)[:400]}") from None
