@@ -88,6 +88,16 @@ def test_agent_refuses_a_missing_weights_file(node_process, tmp_path):
     assert proc.wait_exit(60) == 2
     out = proc.output()
     assert "invalid parameter 'model'" in out and 'nothing_here' in out
+    assert 'shipped: ddpg_paper' in out and 'sac_paper' in out, out
+
+
+def test_agent_finds_a_shipped_policy_by_name(node_process):
+    from kcs_drl_agent.controller import shipped_policies
+
+    proc = node_process('kcs_drl_agent', 'agent', params={'model': 'sac_paper'})
+    expected = f"DDPG policy from {shipped_policies()['sac_paper']}"
+    assert roskit.wait_until(lambda: expected in proc.output(), 60), proc.output()
+    assert proc.alive(), proc.output()
 
 
 def test_agent_refuses_a_truncated_weights_file(node_process, tmp_path):

@@ -17,7 +17,7 @@ from __future__ import annotations
 from kcs_interfaces.msg import GuidanceStatus, RudderCommand, ShipState, WaypointPath
 from rclpy.node import Node
 
-from kcs_drl_agent.controller import DDPGController, default_policy_path
+from kcs_drl_agent.controller import DDPGController, resolve_policy
 from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.path_messages import receive_path
 from kcs_guidance.waypoints import WaypointManager
@@ -30,8 +30,9 @@ from kcs_common.node_utils import (QOS_LATCHED, QOS_HISTORY, QOS_STREAM, ParamSp
 
 
 PARAMS = [
-    ParamSpec('model', '', 'Policy metadata file (<name>.json beside <name>.safetensors); '
-              'empty = the shipped policy', read_only=True),
+    ParamSpec('model', '', 'A shipped policy by name (ddpg_paper, sac_paper, '
+              'groups/<name>) or a policy metadata file (<name>.json beside '
+              '<name>.safetensors); empty = the shipped default', read_only=True),
     ParamSpec('decision_period_s', 0.3 * c.TIME_SCALE_S,
               'Hold time of each command; equals the simulator step_period_s [s] (read-only: '
               'fixed at start, as the simulator step; an absolute policy does not use it, a '
@@ -56,14 +57,13 @@ class AgentNode(Node):
         super().__init__('agent')
         p = declare_parameters(self, PARAMS)
         self._p = p
-        path = p['model'] or str(default_policy_path())
         kwargs = {'switch_radius_L': p['switch_radius_L']} if p['switch_radius_L'] > 0 else {}
         if p['observation'].strip():
             kwargs['observation_names'] = tuple(n.strip() for n in p['observation'].split(','))
         if p['action_mode']:
             kwargs['action_mode'] = p['action_mode']
         try:
-            self.controller = DDPGController.from_file(path, **kwargs)
+            self.controller = DDPGController.from_file(resolve_policy(p['model']), **kwargs)
         except (PolicyLoadError, OSError, ValueError) as exc:
             raise StartupError(f"invalid parameter 'model': cannot load policy: {exc}") from None
         # With history (TRANSIENT_LOCAL): a recorder whose subscription matched a moment late

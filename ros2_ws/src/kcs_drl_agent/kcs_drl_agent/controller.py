@@ -62,6 +62,43 @@ def default_policy_path() -> Path:
     return installed if installed is not None else src
 
 
+def _models_dir() -> Path:
+    """The folder of the shipped policies: the source tree's, else the installed share's."""
+    if _MODELS_DIR.is_dir():
+        return _MODELS_DIR
+    installed = share_file("kcs_drl_agent", "models")
+    return installed if installed is not None else _MODELS_DIR
+
+
+def shipped_policies() -> dict[str, Path]:
+    """{name: metadata file} of the shipped policies: ``ddpg_paper``, ``sac_paper``, and
+    those of ``models/groups/`` as ``groups/<name>`` (each a .json beside its .safetensors)."""
+    base = _models_dir()
+    found = {}
+    for meta in sorted(base.glob("*.json")) + sorted(base.glob("groups/*.json")):
+        if meta.with_suffix(".safetensors").is_file():
+            found[meta.relative_to(base).with_suffix("").as_posix()] = meta
+    return found
+
+
+def resolve_policy(model: str) -> Path:
+    """The metadata file that ``model`` names: empty = the default policy; a shipped name
+    (``sac_paper``, ``groups/ddpg_paper_s1``) = that policy; else a file path. A path that
+    does not exist raises :class:`PolicyLoadError` listing the shipped names."""
+    model = model.strip()
+    if not model:
+        return default_policy_path()
+    shipped = shipped_policies()
+    if model in shipped:
+        return shipped[model]
+    path = Path(model).expanduser()
+    if path.is_file() or path.with_suffix(".json").is_file():
+        return path
+    names = ", ".join(shipped) or "none found"
+    raise PolicyLoadError(f"{model}: no such policy file, nor a shipped policy name "
+                          f"(shipped: {names})")
+
+
 def check_options(path: Path, spec: ObservationSpec, action: ActionSpec,
                   observation_names: Optional[tuple[str, ...]], action_mode: Optional[str]
                   ) -> None:
