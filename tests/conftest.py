@@ -104,6 +104,16 @@ def _free_domain_id() -> int:
 os.environ['ROS_DOMAIN_ID'] = roskit.forced_domain_id() or str(_free_domain_id())
 
 
+def pytest_collection_modifyitems(config, items):
+    """The soaks run only when the mark expression names them (``-m soak``): minutes each."""
+    if 'soak' in (config.getoption('markexpr') or ''):
+        return
+    soaks = [item for item in items if item.get_closest_marker('soak')]
+    if soaks:
+        config.hook.pytest_deselected(items=soaks)
+        items[:] = [item for item in items if not item.get_closest_marker('soak')]
+
+
 def pytest_report_header(config):
     # Under pytest-xdist this is the controller, which runs no test: each worker has a domain of
     # its own (a free one, or KCS_TEST_DOMAIN_ID + its number).

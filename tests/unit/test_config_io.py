@@ -60,6 +60,7 @@ def test_a_file_nested_thousands_deep_is_refused_naming_the_nesting(tmp_path):
     assert read_yaml_file(ok)["a"] is not None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [
     ["-m", "kcs_experiments.scenario_runner", "--scenario", "{file}", "--out", "{out}"],
     ["-m", "training.evaluate", "--scenario-files", "{file}", "--controllers", "pd"],

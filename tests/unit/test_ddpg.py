@@ -120,6 +120,7 @@ def _short_episodes(cfg):
     return cfg
 
 
+@pytest.mark.slow
 def test_ensemble_seed_equals_the_seed_trained_alone(tmp_path):
     """K seeds on stacked networks: seed k's weights, targets and Adam moments are those of
     seed k trained alone, bit for bit, and each seed writes its own run folder."""

@@ -27,6 +27,7 @@ def test_random_paths_are_seeded_and_in_range():
         assert np.all(np.abs(turn) <= 60.0 + 1e-9)
 
 
+@pytest.mark.slow
 def test_evaluate_reports_every_case_and_the_success_rate():
     # Two test paths and one sea state (the default, every sea state on 20 test paths, took
     # over 2 minutes of the suite and its figures are the README's command's, not a test's).

@@ -208,6 +208,7 @@ def test_ssa_and_sat():
         sat(1.0, -1.0)
 
 
+@pytest.mark.slow
 def test_bench_cli_json(capsys):
     assert bench.main(["--json", "--budget-s", "0.05"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -147,6 +147,7 @@ def test_deeply_nested_or_oversized_metadata_is_refused(tmp_path):
         load_policy(meta)
 
 
+@pytest.mark.slow
 def test_agent_exits_2_for_a_negative_hidden_size(tmp_path):
     import subprocess
     import sys

@@ -45,6 +45,7 @@ def _golden_cases():
     return out
 
 
+@pytest.mark.slow
 def test_paper_model_reproduces_the_trajectories_before_issue_10_bit_for_bit():
     golden = json.loads(GOLDEN.read_text())["digests"]
     got = {k: hashlib.sha256(",".join(v).encode()).hexdigest() for k, v in _golden_cases().items()}

@@ -51,6 +51,7 @@ def test_run_tests_refuses_a_bad_worker_count_before_pytest_starts(workers):
     assert 'collected' not in proc.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('extra, parallel', [
     ([], True),
     (['-s'], False),             # a test's own output: xdist's workers would keep it
