@@ -314,6 +314,39 @@ def test_commands_published_before_the_recorder_matched_are_recorded(node_proces
     assert [c.rudder_angle_rad for c in got] == [0.0, 0.01, 0.02]
 
 
+def test_a_late_recorder_counts_the_restarts_in_its_history_as_the_reader_does(
+        node_process, ros_node, tmp_path):
+    """States published before the recorder started (the publisher's history, with the path
+    node's reset to the scenario's start at step 0) and after: the recorder's summary names as
+    many restarts as bag_io.read_run finds in the bag. (It counted only a clock going back, the
+    reader also a reset at step 0: 2 against 1 for a run with one more reset.)"""
+    from kcs_interfaces.msg import ShipState
+    from kcs_recording.bag_io import read_run
+    from kcs_common import messages as m
+    from kcs_common.node_utils import QOS_HISTORY
+
+    pub = ros_node.create_publisher(ShipState, m.TOPIC_STATE, QOS_HISTORY)
+
+    def state(step, t_s, x_m):
+        s = ShipState(step=step, x_north_m=x_m)
+        s.header.stamp = m.seconds_to_stamp(t_s)
+        return s
+
+    # The simulator's first state, re-offered, then reset to another start at step 0.
+    for s in [state(0, 0.0, 0.0), state(0, 0.0, 0.0), state(0, 0.0, 500.0), state(1, 5.6, 501.0)]:
+        pub.publish(s)
+    bag = tmp_path / 'late'
+    rec = node_process('kcs_recording', 'recorder',
+                       params={'output': str(bag), 'topics': ['/kcs/state']})
+    assert recorder_has(ros_node, m.TOPIC_STATE, int(5.6e9), 60), rec.output()
+    pub.publish(state(2, 11.2, 502.0))                               # live, after the start
+    assert recorder_has(ros_node, m.TOPIC_STATE, int(11.2e9), 60), rec.output()
+    assert rec.stop() == 0
+    run = read_run(bag)
+    assert run.resets == [1] and run.state.step.tolist() == [0, 0, 1, 2], run.state.step
+    assert 'the simulation restarted 1 time(s)' in rec.output(), rec.output()
+
+
 def test_closing_a_recorder_in_process_leaves_the_signal_mask_as_it_was(tmp_path):
     """close() holds SIGINT/SIGTERM off while it finishes the file, then puts the mask back:
     left blocked, it was inherited by every process started afterwards (later node processes

@@ -353,3 +353,27 @@ def test_a_path_the_controller_finished_but_not_within_the_circles_says_why(tmp_
         run.notes
     quiet = analyse_run(straight_run(tmp_path / 'quiet', 1.0, lambda k: 5.0))   # no status
     assert not any('reported the path finished' in note for note in quiet.notes)
+
+
+def test_a_finish_before_the_last_reset_does_not_cut_the_last_run(tmp_path):
+    """A recorder started late gets the history of the run before a reset, which finished at
+    step 3: the last run is cut where its own controller finished (step 9), not at step 3."""
+    from kcs_interfaces.msg import GuidanceStatus, ShipState
+    from kcs_common import messages as m
+    from kcs_experiments.comparison.loading import analyse_run
+    from kcs_sim.constants import L_M, U_DES_MPS
+
+    items = [('/kcs/path', m.waypoint_path_msg('line', START_L, WAYPOINTS_L), 0)]
+    bag_ns = 0
+    for run, (n, finish) in enumerate(((6, 3), (12, 9))):    # (states, finished from step)
+        for k in range(n):
+            bag_ns += 10**9
+            s = ShipState(step=k, x_north_m=(0.5 * k + run) * L_M, surge_mps=U_DES_MPS,
+                          controller='pd')
+            s.header.stamp = m.seconds_to_stamp(k * DT_S)
+            status = GuidanceStatus(step=k, finished=k >= finish)
+            status.header.stamp = s.header.stamp
+            items += [('/kcs/state', s, bag_ns), (m.TOPIC_GUIDANCE, status, bag_ns)]
+    run = analyse_run(write_bag(tmp_path / 'line_calm_pd', items))
+    assert len(run.time_s) == 10, run.notes                  # steps 0..9 of the last run
+    assert any('cut at step 9' in note for note in run.notes), run.notes

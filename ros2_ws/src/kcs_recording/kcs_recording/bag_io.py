@@ -447,6 +447,34 @@ def _same_state(a, b) -> bool:
             == (b.x_north_m, b.y_east_m, b.heading_rad, b.surge_mps))
 
 
+class RestartCounter:
+    """The one rule of a simulation restart in a stream of ShipState messages, for the reader
+    of a bag and the recorder alike: a state that is not a re-offer of the one before (same
+    step, stamp and pose) and whose time went back or whose step did not advance. A reset at
+    step 0 (the path node's, to the scenario's start) keeps time 0 but moves the ship: it
+    counts, though the simulation clock did not go back."""
+
+    def __init__(self) -> None:
+        self.last = None
+        self.restarts = 0
+        self.reoffers = 0
+
+    def on_state(self, msg) -> Optional[bool]:
+        """None for a re-offer of the previous state, True for a restart, else False."""
+        last, self.last = self.last, msg
+        if last is None:
+            return False
+        if _same_state(last, msg):
+            self.last = last
+            self.reoffers += 1
+            return None
+        t_last = last.header.stamp.sec * 10**9 + last.header.stamp.nanosec
+        t_new = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        restart = t_new < t_last or msg.step <= last.step
+        self.restarts += int(restart)
+        return restart
+
+
 def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     """Read a recording of the graph into arrays.
 
@@ -466,7 +494,7 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     states, state_ns = [], []
     status_rows: Dict[str, Tuple[list, list]] = {}
     path_msg = None
-    repeated = 0
+    restarts, resets = RestartCounter(), []
     try:
         with AnyReader([info.path]) as reader:
             wanted = [c for c in reader.connections
@@ -475,9 +503,11 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
             for conn, stamp_ns, raw in reader.messages(connections=wanted):
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == state_topic:
-                    if states and _same_state(states[-1], msg):
-                        repeated += 1
-                        continue
+                    restart = restarts.on_state(msg)
+                    if restart is None:
+                        continue                     # a re-offer (counted)
+                    if restart:
+                        resets.append(len(states))
                     states.append(msg)
                     state_ns.append(stamp_ns)
                 elif conn.msgtype == GUIDANCE_STATUS_TYPE:
@@ -493,9 +523,6 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     if not states:
         raise BagError(f'{info.path}: no messages on {state_topic}')
     state = _state_series(states, state_ns)
-    # A reset at step 0 keeps time 0 but moves the ship (identical re-offers were dropped).
-    restart = (np.diff(state.time_s) < 0.0) | (np.diff(state.step) <= 0)
-    resets = [int(i) + 1 for i in np.flatnonzero(restart)]
     path = None
     if path_msg is not None:
         try:
@@ -506,4 +533,4 @@ def read_run(bag_path, state_topic: str = m.TOPIC_STATE) -> RunData:
     return RunData(bag=info.path, topic_types=info.topic_types, topic_counts=info.topic_counts,
                    state=state, path=path,
                    status={t: _status_series(r, ns) for t, (r, ns) in status_rows.items()},
-                   repeated_states=repeated, resets=resets, custom_data=info.custom_data)
+                   repeated_states=restarts.reoffers, resets=resets, custom_data=info.custom_data)

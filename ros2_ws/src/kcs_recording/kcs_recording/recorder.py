@@ -50,7 +50,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
+
+from kcs_interfaces.msg import ShipState
 
 from kcs_recording import bag_io
 from kcs_common import messages as m
@@ -140,6 +143,8 @@ class RecorderNode(Node):
         except bag_io.TypestoreError as exc:
             raise StartupError(str(exc)) from None
         self.clock_log = bag_io.LogClock()
+        #: restarts of the simulation in the recorded states, by the rule the reader uses
+        self.restarts = bag_io.RestartCounter()
         self.counts: Dict[str, int] = {}
         self._subs: Dict[str, object] = {}
         self._sub_qos: Dict[str, QoSProfile] = {}
@@ -297,6 +302,8 @@ class RecorderNode(Node):
         self.writer.write(self._connection(topic), stamp_ns, data)
         self.counts[topic] = self.counts.get(topic, 0) + 1
         self._last_stamp[topic] = own_ns
+        if topic == m.TOPIC_STATE and self._types.get(topic) == bag_io.SHIP_STATE_TYPE:
+            self.restarts.on_state(deserialize_message(data, ShipState))
 
     def _flush_chunk(self) -> None:
         """Close the pending MCAP chunk and write it to disk (the timer, every FLUSH_PERIOD_S).
@@ -387,8 +394,13 @@ class RecorderNode(Node):
         total = sum(self.counts.values())
         lines = [f"recorded {total} messages into '{self._out}':"]
         lines += [f'  {topic}: {n}' for topic, n in sorted(self.counts.items())]
-        if self.clock_log.resets:
-            lines.append(f'  (simulation clock went back {self.clock_log.resets} time(s))')
+        if self.restarts.restarts:
+            # Counted as bag_io.read_run and compare count them. A recorder started during a
+            # run also gets the publishers' history (up to QOS_HISTORY's depth), which may
+            # reach back over a reset into the run before.
+            lines.append(f'  (the simulation restarted {self.restarts.restarts} time(s) in the '
+                         'recorded states, the publishers\' history included; compare uses '
+                         'the part after the last)')
         return '\n'.join(lines)
 
     def close(self) -> None:

@@ -187,12 +187,15 @@ def _dominant_controller(controller: np.ndarray) -> Optional[str]:
 
 
 # --- one run ---------------------------------------------------------------------------------
-def finish_step(data, controller: str) -> Optional[int]:
-    """First state step at which ``controller``'s recorded status says finished, or None."""
+def finish_step(data, controller: str, since_bag_s: float = -math.inf) -> Optional[int]:
+    """First state step at which ``controller``'s recorded status says finished, or None;
+    only statuses logged from bag time ``since_bag_s`` on (the last run's: a recorder started
+    late also gets the publishers' history, which may hold a run finished before a reset)."""
     series = data.status.get(STATUS_TOPIC_OF.get(controller, ''))
     if series is None:
         return None
-    finished = np.asarray(series.finished, dtype=bool)
+    finished = np.asarray(series.finished, dtype=bool) & \
+        (np.asarray(series.bag_time_s) >= since_bag_s)
     return int(np.asarray(series.step)[finished][0]) if finished.any() else None
 
 
@@ -213,7 +216,9 @@ def clean_samples(data) -> Tuple[np.ndarray, List[str]]:
     if not mono.all():
         notes.append(f'{int((~mono).sum())} samples with a repeated time stamp dropped')
     keep = keep[mono]
-    end_step = finish_step(data, str(state.controller[keep][-1]) if len(keep) else '')
+    since_bag_s = float(state.bag_time_s[keep[0]]) if len(keep) else -math.inf
+    end_step = finish_step(data, str(state.controller[keep][-1]) if len(keep) else '',
+                           since_bag_s)
     if end_step is not None:
         cut = keep[state.step[keep] <= end_step]
         if len(cut) < len(keep):
