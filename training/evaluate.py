@@ -100,6 +100,9 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
         out["pd_tuned"] = named_pd(load_pd_tuned(pd_tuned or DEFAULT_PD_TUNED), "pd_tuned")
     if "pd_wheelover" in names:
         out["pd_wheelover"] = named_pd(load_pd_tuned(DEFAULT_PD_WHEELOVER), "pd_wheelover")
+    if "nmpc" in names:
+        from kcs_nmpc.nmpc import NMPCController   # casadi loads only when it is asked for
+        out["nmpc"] = NMPCController
     if "ddpg" in names:
         proto = DDPGController.from_file(policy)
         out["ddpg"] = lambda: DDPGController(proto.actor, proto.spec, proto.metadata)

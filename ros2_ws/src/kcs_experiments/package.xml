@@ -12,6 +12,7 @@
   <exec_depend>kcs_common</exec_depend>
   <exec_depend>kcs_sim</exec_depend>
   <exec_depend>kcs_guidance</exec_depend>
+  <exec_depend>kcs_nmpc</exec_depend>
   <exec_depend>kcs_drl_agent</exec_depend>
   <exec_depend>kcs_recording</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -27,13 +27,15 @@ TOPIC_PATH = '/kcs/path'
 TOPIC_PATH_ENU = '/kcs/path_enu'
 TOPIC_GUIDANCE = '/kcs/guidance'
 TOPIC_AGENT_STATUS = '/kcs/agent/status'
+TOPIC_NMPC_STATUS = '/kcs/nmpc/status'
 TOPIC_CLOCK = '/clock'
 #: The GuidanceStatus topic on which each shipped controller (RudderCommand.source) reports its
-#: waypoint progress: the ILOS node for PD-ILOS, the agent for DDPG. A user-written controller
-#: with its own source name has no entry (nothing watches its progress).
-STATUS_TOPIC_OF = {'pd': TOPIC_GUIDANCE, 'ddpg': TOPIC_AGENT_STATUS}
+#: waypoint progress: the ILOS node for PD-ILOS, the agent for DDPG, the NMPC node for the
+#: NMPC. A user-written controller with its own source name has no entry (nothing watches its
+#: progress).
+STATUS_TOPIC_OF = {'pd': TOPIC_GUIDANCE, 'ddpg': TOPIC_AGENT_STATUS, 'nmpc': TOPIC_NMPC_STATUS}
 #: Every status topic of the graph (the recorder keeps their history for late joiners).
-STATUS_TOPICS = (TOPIC_GUIDANCE, TOPIC_AGENT_STATUS)
+STATUS_TOPICS = (TOPIC_GUIDANCE, TOPIC_AGENT_STATUS, TOPIC_NMPC_STATUS)
 
 #: The message type of each topic the project's nodes publish (rosbag2 ``pkg/msg/Name``).
 TOPIC_TYPES = {
@@ -45,6 +47,7 @@ TOPIC_TYPES = {
     TOPIC_PATH_ENU: 'nav_msgs/msg/Path',
     TOPIC_GUIDANCE: 'kcs_interfaces/msg/GuidanceStatus',
     TOPIC_AGENT_STATUS: 'kcs_interfaces/msg/GuidanceStatus',
+    TOPIC_NMPC_STATUS: 'kcs_interfaces/msg/GuidanceStatus',
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
 }
 FRAME_NED = 'ned'

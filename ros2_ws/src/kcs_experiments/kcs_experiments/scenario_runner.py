@@ -44,7 +44,10 @@ from kcs_sim.sea import parameters_of
 from kcs_sim.simulator_core import Steering
 from kcs_experiments.processes import NodeProcess, dds_environment
 
-CONTROLLERS = ('pd', 'ddpg')
+CONTROLLERS = ('pd', 'ddpg', 'nmpc')
+#: (package, executable) of each controller's nodes besides the simulator
+CONTROLLER_NODES = {'pd': [('kcs_guidance', 'ilos'), ('kcs_guidance', 'pd_controller')],
+                    'ddpg': [('kcs_drl_agent', 'agent')], 'nmpc': [('kcs_nmpc', 'nmpc')]}
 
 
 def scenario_labels(scenario) -> Dict[str, str]:
@@ -112,11 +115,11 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
     elif not scenario.is_calm:
         nodes.append(('kcs_sim', 'wind', {'speed_mps': float(scenario.wind_speed_mps),
                                           'from_direction_deg': float(scenario.wind_from_deg)}))
-    agent = {} if agent_model is None else {'model': agent_model}
-    if controller == 'pd' or swap:
-        nodes += [('kcs_guidance', 'ilos', {}), ('kcs_guidance', 'pd_controller', {})]
-    if controller == 'ddpg' or swap:
-        nodes.append(('kcs_drl_agent', 'agent', agent))
+    involved = [controller] + ([swap[0]] if swap and swap[0] != controller else [])
+    for name in CONTROLLERS:
+        if name in involved:
+            nodes += [(pkg, exe, {'model': agent_model} if exe == 'agent' and agent_model
+                       else {}) for pkg, exe in CONTROLLER_NODES[name]]
     # Nobody may miss the start: the simulator holds step 0 until every node that listens to the
     # ship state (the recorder, the controllers) is matched.
     if not swap:
@@ -126,11 +129,13 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         # the step says, as the monitor does (before, a swap run sailed on until the runner
         # halted it). Both controllers follow the run from state 0 (an agent that got its path
         # late would start from a later state, and a swap to it could be refused).
-        sim['wait_for_sources'] = ','.join(CONTROLLERS)   # their command sources
+        sim['wait_for_sources'] = ','.join(involved)   # their command sources
         # The simulator swaps itself at the step: exact in lockstep and in real time.
         sim['swap_to'], sim['swap_at_step'] = swap[0], int(swap[1])
     sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
-                                      if exe in ('recorder', 'ilos', 'pd_controller', 'agent'))
+                                      if exe == 'recorder' or any(
+                                          exe == e for n in CONTROLLER_NODES.values()
+                                          for _, e in n))
     nodes.append(('kcs_sim', 'simulator', sim))
     for _, _, params in nodes:
         params.setdefault('use_sim_time', True)
@@ -293,6 +298,11 @@ def check_scenario_for(scenario, controllers, agent_model: Optional[str] = None)
                 raise ValueError(f'cannot load the agent policy: {exc}') from None
             check_acceptance(scenario, agent.switch_radius_L, agent.final_radius_L,
                              'the DDPG agent')
+        elif name == 'nmpc':
+            from kcs_nmpc.nmpc import NMPCConfig
+
+            cfg = NMPCConfig()
+            check_acceptance(scenario, cfg.switch_radius_L, cfg.final_radius_L, 'the NMPC node')
 
 
 def node_problems(procs: Dict[str, NodeProcess], limit: int = 5) -> List[str]:
@@ -515,11 +525,15 @@ def _confirm_recording(monitor: Monitor, procs: Dict[str, NodeProcess], log, *,
 
 def _stop_graph(procs: Dict[str, NodeProcess]) -> None:
     """Simulator first (no more states), then the controllers, the recorder last."""
-    for name in ('simulator', 'agent', 'pd_controller', 'ilos', 'wind', 'disturbance', 'path'):
+    controllers = [exe for nodes in CONTROLLER_NODES.values() for _, exe in reversed(nodes)]
+    for name in ['simulator', *controllers, 'wind', 'disturbance', 'path']:
         if name in procs:
             procs[name].stop()
     if 'recorder' in procs:
         procs['recorder'].stop()
+    for name, proc in procs.items():   # any other node of the graph, last
+        if name != 'recorder' and proc.alive():
+            proc.stop()
 
 
 def _summary(scenario, controller: str, mode: str, reason: str, monitor: Monitor,
