@@ -54,6 +54,7 @@ from training.config import load_config
 from kcs_drl_agent.controller import DDPGController
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.waypoints import SWITCHING_RULES
+from training.evaluation.protocol_v2 import path_fields
 from training.evaluation.validation import run_paths, validation_paths
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -80,8 +81,23 @@ def score(res: dict[str, Any], budget_deg: float) -> float:
     return res["rms_cte_L"] + max(0.0, res["mean_abs_rudder_deg"] - budget_deg)
 
 
-def search(paths, trials: int, seed: int, switching_rule: str = SWITCHING_RULES[0]
-           ) -> list[dict[str, Any]]:
+#: What "every path completed" means in the search: v1 every waypoint within its circle
+#: (kcs_guidance.metrics.REACH_TOLERANCE_L), v2 the benchmark protocol's feasible-turn pass
+#: distance (docs/benchmark/protocol.md), which a controller that turns on an arc can meet.
+COMPLETIONS = ("v1", "v2")
+
+
+def run_candidate(cfg: PDILOSConfig, paths, completion: str = "v1") -> dict[str, Any]:
+    """``run_paths`` of one PD-ILOS config; ``all_completed`` under ``completion``."""
+    if completion == "v1":
+        return run_paths(lambda: PDILOSController(cfg), paths)
+    res = run_paths(lambda: PDILOSController(cfg), paths, per_path=path_fields)
+    res["all_completed"] = all(r["completed_v2"] for r in res["paths"])
+    return res
+
+
+def search(paths, trials: int, seed: int, switching_rule: str = SWITCHING_RULES[0],
+           completion: str = "v1") -> list[dict[str, Any]]:
     """The seeded random search: one row per trial (trial 0 = the paper's setting).
 
     Each row: the trial's parameters, its mean RMS cte [L] and mean |rudder| [deg] on
@@ -101,7 +117,7 @@ def search(paths, trials: int, seed: int, switching_rule: str = SWITCHING_RULES[
             if "switch_radius_L" in params:
                 params["switch_radius_L"] = min(params["switch_radius_L"], 0.9 * shortest)
         cfg = PDILOSConfig(**params, switching_rule=switching_rule)
-        res = run_paths(lambda: PDILOSController(cfg), paths)
+        res = run_candidate(cfg, paths, completion)
         record.append({"trial": t, **{k: round(v, 4) for k, v in params.items()},
                        "rms_cte_L": res["rms_cte_L"],
                        "mean_abs_rudder_deg": res["mean_abs_rudder_deg"],
@@ -120,9 +136,9 @@ def pick(record: list[dict[str, Any]], budget_deg: float) -> dict[str, Any]:
 
 
 def tune(paths, trials: int, seed: int, budget_deg: float,
-         switching_rule: str = SWITCHING_RULES[0]) -> dict[str, Any]:
+         switching_rule: str = SWITCHING_RULES[0], completion: str = "v1") -> dict[str, Any]:
     """Search and pick at one budget: {"best": row with config, "record": rows}."""
-    record = search(paths, trials, seed, switching_rule)
+    record = search(paths, trials, seed, switching_rule, completion)
     best = pick(record, budget_deg)
     rows = [dict({k: v for k, v in r.items() if k != "config"}, score=score(r, budget_deg))
             for r in record]
@@ -162,7 +178,7 @@ def write_frontier(paths, cfg, trials: int, seed: int, budgets_deg: list[float],
     return 0
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/ddpg_paper.yaml"))
@@ -178,6 +194,16 @@ def main(argv: Optional[list[str]] = None) -> int:
                     help="tune at each of these mean |rudder| budgets instead (one search) and "
                          "write the frontier to --frontier-out")
     ap.add_argument("--frontier-out", default=str(DEFAULT_FRONTIER))
+    ap.add_argument("--completion", choices=COMPLETIONS, default="v1",
+                    help="what every validation path completed means (v2: the benchmark "
+                         "protocol's feasible-turn pass distance)")
+    ap.add_argument("--budget-from-pd-tuned", action="store_true",
+                    help="rudder budget = pd_tuned's mean |rudder| on the same validation paths")
+    return ap
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    ap = _parser()
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     cfg = load_config(args.config)
@@ -190,13 +216,19 @@ def main(argv: Optional[list[str]] = None) -> int:
                               Path(args.frontier_out))
     budget = args.rudder_budget_deg
     ddpg_val = None
+    if args.budget_from_pd_tuned:
+        if budget is not None:
+            ap.error("--budget-from-pd-tuned and --rudder-budget-deg exclude each other")
+        from training.evaluate import DEFAULT_PD_TUNED, load_pd_tuned
+        budget = run_paths(lambda: PDILOSController(load_pd_tuned(DEFAULT_PD_TUNED)),
+                           paths)["mean_abs_rudder_deg"]
     if budget is None:
         proto = DDPGController.from_file(args.policy)
         ddpg_val = run_paths(lambda: DDPGController(proto.actor, proto.spec, proto.metadata),
                              paths)
         budget = ddpg_val["mean_abs_rudder_deg"]
     t0 = time.perf_counter()
-    out = tune(paths, args.trials, args.seed, budget, args.switching_rule)
+    out = tune(paths, args.trials, args.seed, budget, args.switching_rule, args.completion)
     best = out["best"]
     doc = {
         "description": "PD-ILOS tuned by python -m training.tune_pd (seeded random search on the "
@@ -207,6 +239,8 @@ def main(argv: Optional[list[str]] = None) -> int:
                    "switching_rule": args.switching_rule,
                    "ranges": ranges_of(args.switching_rule),
                    "rudder_budget_deg": budget, "validation": asdict(cfg.validation),
+                   "validation_config": Path(args.config).name, "completion": args.completion,
+                   "budget_from_pd_tuned": bool(args.budget_from_pd_tuned),
                    "best_trial": best["trial"], "best_rms_cte_L": best["rms_cte_L"],
                    "best_mean_abs_rudder_deg": best["mean_abs_rudder_deg"],
                    "paper_rms_cte_L": out["record"][0]["rms_cte_L"],
