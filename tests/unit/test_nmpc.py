@@ -163,3 +163,17 @@ def test_ellipse_finishes_with_finite_decisions_and_beats_pd_ilos():
     assert ctrl.stats.fallback_count == 0 and ctrl.stats.decisions == len(res.rudder_cmd_rad) + 1
     assert res.metrics["rms_cte_L"] < 0.75 * pd.metrics["rms_cte_L"]
     assert res.metrics["mean_abs_rudder_deg"] < 1.25 * pd.metrics["mean_abs_rudder_deg"]
+
+
+def test_a_per_position_window_keeps_a_point_off_a_later_leg_that_passes_near():
+    """A hairpin: the return leg runs 0.4 L beside the outbound one. A point beside the
+    outbound leg is nearest to the return leg over the whole path, but its own window (what
+    the prediction can have sailed) ends before the turn, so it is referred to the first leg."""
+    from kcs_nmpc.contour import ContourPath
+
+    path = ContourPath(np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 0.4], [0.0, 0.4]]), 5.0)
+    p = np.array([[5.0, 0.3]])
+    whole = path.project(p, 0.0, path.length_L)
+    assert whole.s_L[0] > 10.4 and abs(whole.error_L[0]) == pytest.approx(0.1)
+    own = path.project(p, 0.0, np.array([6.0]))
+    assert own.s_L[0] == pytest.approx(5.0) and abs(own.error_L[0]) == pytest.approx(0.3)

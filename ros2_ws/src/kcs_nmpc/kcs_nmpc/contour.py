@@ -72,19 +72,25 @@ class ContourPath:
         self._s0 = np.concatenate(([0.0], np.cumsum(length)[:-1]))
         self._angle = np.arctan2(unit[:, 1], unit[:, 0])
 
-    def project(self, p_L: np.ndarray, s_lo_L: float, s_hi_L: float) -> Projection:
-        """Nearest points of positions ``p_L`` (K, 2) in the arclength window [s_lo, s_hi]."""
+    def project(self, p_L: np.ndarray, s_lo_L: float, s_hi_L) -> Projection:
+        """Nearest points of positions ``p_L`` (K, 2) in the arclength window [s_lo, s_hi];
+        ``s_hi_L`` is one bound or one per position (K,), each at least ``s_lo_L``."""
         p = np.asarray(p_L, dtype=float).reshape(-1, 2)
-        seg = np.flatnonzero((self._s0 < s_hi_L) & (self._s0 + self._len > s_lo_L))
+        s_hi = np.broadcast_to(np.asarray(s_hi_L, dtype=float), (len(p),))
+        seg = np.flatnonzero((self._s0 < s_hi.max()) & (self._s0 + self._len > s_lo_L))
         if len(seg) == 0:
-            raise ValueError(f"no part of the path in the window [{s_lo_L}, {s_hi_L}] L")
+            raise ValueError(f"no part of the path in the window [{s_lo_L}, {s_hi.max()}] L")
         a, u, s0, ln = self._a[seg], self._u[seg], self._s0[seg], self._len[seg]
         rel = p[:, None, :] - a[None, :, :]                             # (K, S, 2)
         t_lo = np.clip(s_lo_L - s0, 0.0, ln)                            # window inside segment
-        t_hi = np.clip(s_hi_L - s0, 0.0, ln)
+        t_hi = np.clip(s_hi[:, None] - s0[None, :], 0.0, ln)            # (K, S)
         t = np.clip(rel[..., 0] * u[:, 0] + rel[..., 1] * u[:, 1], t_lo, t_hi)
         diff = rel - t[..., None] * u[None, :, :]
-        jj = np.argmin(diff[..., 0] ** 2 + diff[..., 1] ** 2, axis=1)
+        d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2
+        # a segment that starts past a position's own bound is not in its window (the first
+        # segment of the window always is: it starts before s_lo <= s_hi)
+        d2 = np.where(s0[None, :] < np.maximum(s_hi[:, None], s0[0] + _EPS_L), d2, np.inf)
+        jj = np.argmin(d2, axis=1)
         rows = np.arange(len(p))
         j = seg[jj]
         tj, r = t[rows, jj], diff[rows, jj]

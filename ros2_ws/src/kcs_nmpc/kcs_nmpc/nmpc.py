@@ -56,10 +56,12 @@ QP_SOLVERS = {"daqp": {}, "qpoases": {"printLevel": "none", "sparse": False},
 
 @dataclass(frozen=True)
 class NMPCConfig:
-    """NMPC parameters (ours). The weights were tuned on the paper's ellipse and eight, the
-    validation paths of ``training`` (never the held-out suite) and hand-made corners, to the
-    mean |rudder| of PD-ILOS on the ellipse and the validation paths (2.9 against 3.0 and 4.8
-    against 4.8 deg).
+    """NMPC parameters (ours). The weights were chosen on the paper's ellipse and eight, the
+    validation paths of ``training`` (those of ``ddpg_paper.yaml``, turns up to 60 deg, and of
+    ``sac_preview.yaml``, turns up to 150 deg) and hand-made corners, never the held-out suite:
+    ``rudder_weight`` 1.0 gave the lowest mean RMS error on the sharp-turn validation paths
+    (0.28 L, 7 of 8 completed under the benchmark's v2 rule) at less mean |rudder| than
+    ``pd_tuned`` on both validation sets.
 
     Horizon: ``horizon_steps`` N intervals of ``step_nd`` [L/U_des] (40 x 0.3 = 12, about
     12 L of path at u' = 1: more than the 8.5 L wheel-over distance R tan(80 deg) of a 160 deg
@@ -70,8 +72,9 @@ class NMPCConfig:
     Solver: ``qp_solver`` (a key of QP_SOLVERS), ``sqp_iterations`` per decision (1: RTI),
     ``cold_start_iterations`` at the first decision of a path, ``compiled`` (gcc-compiled
     CasADi code, else the virtual machine). Path: contour window ``back_L`` behind and
-    ``preview_L`` ahead of the ship's progress [L]; ``switch_radius_L`` / ``final_radius_L``
-    the circles of acceptance of the waypoint manager that says when the path is finished
+    ``preview_L`` ahead of the ship's progress [L], each stage's window ending
+    ``progress_margin_L`` past the distance its prediction has sailed; ``switch_radius_L`` /
+    ``final_radius_L`` the circles of acceptance of the waypoint manager that says when the path is finished
     (PD-ILOS's defaults; see ``NMPCController.finished``).
     """
 
@@ -80,7 +83,7 @@ class NMPCConfig:
     substeps: int = 3
     contour_weight: float = 1.0
     terminal_heading_weight: float = 3.0
-    rudder_weight: float = 0.5
+    rudder_weight: float = 1.0
     rudder_rate_weight: float = 0.05
     rudder_limit_rad: float = RUDDER_LIMIT_RAD
     rudder_rate_limit_nd: float = RUDDER_RATE_MAX_ND
@@ -90,6 +93,7 @@ class NMPCConfig:
     compiled: bool = True
     back_L: float = 1.0
     preview_L: float = 24.0
+    progress_margin_L: float = 1.5
     switch_radius_L: float = DEFAULT_SWITCH_RADIUS_L
     final_radius_L: float = DEFAULT_FINAL_RADIUS_L
 
@@ -103,7 +107,7 @@ class NMPCConfig:
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
         for name in ("contour_weight", "terminal_heading_weight", "rudder_weight",
-                     "rudder_rate_weight", "back_L"):
+                     "rudder_rate_weight", "back_L", "progress_margin_L"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
@@ -227,11 +231,14 @@ class RTISolver:
                 and np.isfinite(spsi).all()):
             raise SolveError("the prediction left the model's domain (non-finite rollout)")
         self.last_prediction = xs
-        proj = path.project(xs[X:Y + 1].T, s_lo_L, s_hi_L)
+        proj = path.project(xs[X:Y + 1].T, s_lo_L, self._stage_bounds(x0, xs, s_lo_L, s_hi_L))
         e_jac = proj.normal[:, :1] * sx + proj.normal[:, 1:] * sy
+        # The terminal heading residual 2 sin(e/2) (its square is 2 (1 - cos e)): smooth
+        # through e = 180 deg, where the wrapped error itself jumps sign and the Gauss-Newton
+        # step would keep a ship turning the long way round (a loop) after a sharp corner.
         psi_err = float(ssa(xs[PSI, -1] - proj.path_angle_rad[-1]))
-        qp = build_qp(self.cfg, u_plan, previous_rad, proj.error_L, e_jac, psi_err,
-                      spsi[-1])
+        qp = build_qp(self.cfg, u_plan, previous_rad, proj.error_L, e_jac,
+                      2.0 * math.sin(0.5 * psi_err), math.cos(0.5 * psi_err) * spsi[-1])
         sol = self.qp(h=qp.h, g=qp.g, a=self._d, lbx=qp.lbx, ubx=qp.ubx, lba=qp.lba,
                       uba=qp.uba)
         stats = self.qp.stats()
@@ -242,6 +249,18 @@ class RTISolver:
         if not np.isfinite(step).all():
             raise SolveError("QP solution not finite")
         return self._clip(u_plan + step, previous_rad)
+
+    def _stage_bounds(self, x0: np.ndarray, xs: np.ndarray, s_lo_L: float, s_hi_L: float
+                      ) -> np.ndarray:
+        """Per stage, how far along the path its nearest point may lie [L]: the ship's
+        progress plus the distance the prediction has sailed to that stage plus
+        ``progress_margin_L``. A predicted position may then not be referred to a later leg
+        that passes near it (a path that folds back), which would pull the plan across the
+        fold and skip the legs between."""
+        pts = np.column_stack((np.array([x0[X], x0[Y]]), xs[X:Y + 1])).T
+        sailed = np.cumsum(np.hypot(*np.diff(pts, axis=0).T))
+        s_ship = s_lo_L + self.cfg.back_L
+        return np.minimum(s_hi_L, s_ship + sailed + self.cfg.progress_margin_L)
 
     def _clip(self, u: np.ndarray, previous_rad: float) -> np.ndarray:
         """Remove the QP's round-off beyond the limits (a few 1e-12 rad at most)."""
