@@ -37,7 +37,7 @@ from typing import Any, Dict, List, Optional, Sequence  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from kcs_common.results import command_line, commit, machine  # noqa: E402
+from kcs_common.results import command_line, commit, machine, publish  # noqa: E402
 from kcs_guidance.controllers import PDILOSController  # noqa: E402
 from kcs_guidance.paths import Scenario, load_scenario  # noqa: E402
 from kcs_guidance.runner import run_closed_loop  # noqa: E402
@@ -172,6 +172,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     fig = run_bench(args.paths, NMPCConfig(), with_pd=not args.no_pd)
     fig["command"] = command_line("kcs_nmpc.bench", argv)
     print_report(fig)
+    publish("nmpc_bench", fig, fig["command"])
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(fig, indent=1) + "\n")
