@@ -3,6 +3,7 @@
     python -m training.faults [--scenarios ellipse_calm eight_calm quadrant_1]
         [--hold-limit-steps 3] [--seeds 0 1 2] [--policy PATH] [--json]
 
+It prints the table and writes it to ``docs/results/faults.json`` (``kcs_common.results``).
 ``python -m training.evaluate`` reports the same table (section ``faults``, from
 :func:`fault_table` with these defaults); ``--no-faults`` leaves it out there.
 
@@ -24,6 +25,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from kcs_common.results import command_line, publish
 from kcs_drl_agent.controller import DDPGController
 from kcs_guidance.controllers import CONTROL_PERIOD_ND, PDILOSController
 from kcs_guidance.metrics import compute_metrics
@@ -123,7 +125,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--policy', default=None, help='DDPG policy .json (default shipped)')
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
-    rows = fault_table(args.scenarios, args.seeds, args.hold_limit_steps, args.policy)['rows']
+    result = fault_table(args.scenarios, args.seeds, args.hold_limit_steps, args.policy)
+    rows = result['rows']
+    publish('faults', result, command_line('training.faults', argv))
     print(json.dumps(rows, indent=1) if args.json else table(rows))
     return 0
 

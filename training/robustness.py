@@ -7,17 +7,26 @@ scenario's wind; at slow revolutions the ship starts at their steady speed). Met
 [deg], RMS rudder rate [deg/s], completion. The test paths are aggregated as
 ``training.evaluation.validation.run_paths`` does (mean RMS, max of max, completed count).
 
-Used by ``python -m training.evaluate`` (its ``sea_states`` section and the PNG).
+    python -m training.robustness [--controllers pd pd_tuned ddpg] [--sea-states NAME ...]
+        [--test-paths 20] [--policy PATH] [--plot PNG] [--json]
+
+prints the tables (ellipse, eight, test paths) and writes them to
+``docs/results/robustness.json`` (``kcs_common.results``). ``python -m training.evaluate``
+reports the same (its ``sea_states`` section; ``--sea-plot`` draws the PNG).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import sys
 from pathlib import Path
 from typing import Any, Callable, Dict, Optional, Sequence
 
 import numpy as np
 
+from kcs_common.results import command_line, publish
 from kcs_guidance.paths import Scenario, load_scenario
 from kcs_guidance.runner import run_closed_loop
 from kcs_sim.sea import SeaState, load_sea_states
@@ -123,3 +132,49 @@ def table_text(result: Dict[str, Any], group: str = "ellipse") -> str:
                          f"{g(r['mean_abs_rudder_deg'])}, {done}")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def held_out_paths(n: int) -> list:
+    """The held-out test paths of ``training.evaluate`` (``TEST_PATHS_SEED``), ``n`` of them."""
+    from training.config import ValidationConfig
+    from training.evaluate import TEST_PATHS_SEED
+    from training.evaluation.validation import random_paths
+    if n <= 0:
+        return []
+    v = ValidationConfig()
+    return random_paths(TEST_PATHS_SEED, n, v.n_waypoints, v.segment_min_L, v.segment_max_L,
+                        v.max_turn_deg, prefix="test")
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """CLI: the robustness tables, printed and written to docs/results/robustness.json."""
+    ap = argparse.ArgumentParser(prog="python -m training.robustness",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--controllers", nargs="+", default=["pd", "pd_tuned", "ddpg"])
+    ap.add_argument("--sea-states", nargs="+", default=None,
+                    help="sea states of kcs_sim/sea_states.yaml (default all)")
+    ap.add_argument("--test-paths", type=int, default=20, help="held-out paths (0: none)")
+    ap.add_argument("--policy", default=None, help="DDPG policy .json (default shipped)")
+    ap.add_argument("--plot", default=None, help="PNG of the error against sea state")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    import torch
+    from training.evaluate import make_factories
+    torch.set_num_threads(1)
+    try:
+        factories = make_factories(args.policy, None, list(args.controllers))
+        result = robustness(factories, held_out_paths(args.test_paths), args.sea_states)
+    except (ValueError, OSError) as exc:
+        print(f"robustness: {exc}", file=sys.stderr)
+        return 2
+    publish("robustness", result, command_line("training.robustness", argv))
+    if args.plot:
+        plot(result, Path(args.plot))
+    groups = ["ellipse", "eight"] + (["test_paths"] if result["n_test_paths"] else [])
+    print(json.dumps(result, indent=1) if args.json else "\n\n".join(
+        f"{g}:\n{table_text(result, g)}" for g in groups))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
