@@ -50,6 +50,7 @@ from training.config import ConfigError, TrainConfig, load_config
 from training.learners.twin_critic import make_learner
 from training.learners.ddpg import NonFiniteLossError
 from training.learners.stacked import numerics, stack_mismatches
+from training.learners.warm_start import InitActorError, start_actor_from
 from training.envs.paper_mdp import BatchedShipEnv
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import save_policy
@@ -61,6 +62,12 @@ CSV_FIELDS = ("env_steps", "episodes", "return_mean100", "success_rate100", "mis
               "actor_saturated_frac", "gradient_steps", "val_success", "val_all_completed",
               "val_rms_cte_L", "val_mean_abs_rudder_deg", "lock_suspected", "steps_per_s",
               "wall_s")
+
+
+def repo_path(path: str | Path) -> Path:
+    """A config's file path: as given when absolute, else from the repository root."""
+    p = Path(path)
+    return p if p.is_absolute() else REPO_ROOT / p
 
 
 def git_commit() -> str:
@@ -314,6 +321,10 @@ class Trainer:
         self.env = BatchedShipEnv(cfg.env, cfg.num_envs, group_seeds=self.seeds)
         self.learner = make_learner(cfg.algorithm, cfg.env.observation_spec.size, cfg.ddpg,
                                     cfg.td3, cfg.sac, seeds=self.seeds)
+        #: where the actor started (ddpg.init_actor: a cloned policy), or None
+        self.init_actor = None if not cfg.ddpg.init_actor else start_actor_from(
+            self.learner, repo_path(cfg.ddpg.init_actor), cfg.env.observation_spec,
+            cfg.env.action_spec)
         self.env.reset()
         self.env_steps = 0
         if len(self.seeds) > 1:
@@ -467,6 +478,10 @@ class Trainer:
         self.log_event(f"start: {cfg.algorithm} {cfg.name}, from step {self.env_steps} to "
                        f"{cfg.total_steps}, {cfg.num_envs} ships a seed, torch "
                        f"{torch.__version__}")
+        if self.init_actor is not None:
+            self.log_event(f"actor from {self.init_actor['init_actor']} (sha256 "
+                           f"{self.init_actor['weights_sha256']}), critic only for the first "
+                           f"{cfg.ddpg.actor_warmup_steps} gradient steps")
         bar = self._progress_bar()
         clock = _Clock(self.env_steps)
         try:
@@ -592,6 +607,10 @@ def _check_same_config(path: Path, saved: dict[str, Any], now: dict[str, Any]) -
     if "algorithm" not in saved and now.get("algorithm") == "ddpg":
         # a DDPG checkpoint from before the algorithm choice (no algorithm/td3/sac keys)
         saved.update({k: now[k] for k in ("algorithm", "td3", "sac") if k in now})
+    if isinstance(saved.get("ddpg"), dict):
+        # a checkpoint from before the fine-tuning options: it started from a random actor
+        saved["ddpg"].setdefault("init_actor", "")
+        saved["ddpg"].setdefault("actor_warmup_steps", 0)
     saved.pop("total_steps", None)
     now.pop("total_steps", None)
     if saved != now:
@@ -703,8 +722,12 @@ def main(argv: Optional[list[str]] = None) -> int:
         return 1
     for s, d in zip(seeds, run_dirs):
         write_run_config(dataclasses.replace(cfg, seed=s), d)
-    trainer = Trainer(cfg, run_dir, progress=not args.no_progress, seeds=seeds,
-                      run_dirs=run_dirs)
+    try:
+        trainer = Trainer(cfg, run_dir, progress=not args.no_progress, seeds=seeds,
+                          run_dirs=run_dirs)
+    except InitActorError as exc:
+        print(ConfigError(args.config, "ddpg.init_actor", str(exc)), file=sys.stderr)
+        return 2
     if args.resume:
         trainer.load_checkpoint()
     trainer.run()

@@ -50,6 +50,11 @@ class DDPGConfig:
     #                                      the paper; keeps tanh out of saturation)
     grad_clip_norm: float = 0.0          # 0 = no clipping (paper: none)
     action_scale_rad: float = math.radians(35.0)
+    # fine-tuning (not in the paper; training/learners/warm_start.py): a policy file (.json)
+    # the actor starts from, e.g. a behaviour-cloned one ("" = the seeded random actor), and
+    # the gradient steps that train only the critic before the actor moves
+    init_actor: str = ""
+    actor_warmup_steps: int = 0
 
     def __post_init__(self) -> None:
         self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
@@ -63,6 +68,7 @@ class DDPGConfig:
             "noise_sigma_rad": self.noise_sigma_rad >= 0,
             "actor_preact_penalty": self.actor_preact_penalty >= 0,
             "learning_starts": self.learning_starts >= 0,
+            "actor_warmup_steps": self.actor_warmup_steps >= 0,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -443,6 +449,11 @@ class DDPGLearner(ActorCriticViews):
                 f"critic {closs.view(-1).tolist()}, actor {aloss.view(-1).tolist()} "
                 "(weights left as before this step)")
         self._backward(td, pre, a_pi, a_cache, c_cache)
+        if self.gradient_steps_done < cfg.actor_warmup_steps:
+            # critic warm-up: with zero gradients from the start the actor's Adam moments stay
+            # zero, so its weights do not move at all
+            for g in self._ga:
+                g.zero_()
         self.optimizer.step()
         # Polyak averaging, target <- target + tau (online - target), one kernel for all
         self.target.flat.lerp_(self.params.flat, cfg.tau)

@@ -436,7 +436,9 @@ class TwinCriticLearner(ActorCriticViews):
         closs, q_mean = self._critic_step(batch)
         self._acc[:, 0:1] += closs
         self._acc[:, 2:3] += q_mean
-        if self.algo.update_actor_now(step):
+        # the critic warm-up (ddpg.actor_warmup_steps) holds the actor and SAC's temperature;
+        # the targets go on as scheduled
+        if self.algo.update_actor_now(step) and step >= self.cfg.actor_warmup_steps:
             aloss, pre = self._actor_step(batch[0])
             pa = pre.abs()
             self._acc[:, 1:2] += aloss

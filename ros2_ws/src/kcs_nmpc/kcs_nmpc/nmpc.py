@@ -395,12 +395,21 @@ class NMPCController:
         """Treat the next ``n`` decisions as solver failures (tests of the fallback)."""
         self._forced += int(n)
 
-    def act(self, state_nd: np.ndarray, dt_nd: float) -> float:
-        """Rudder command [rad] for the ship state (7,), held for ``dt_nd`` [L/U_des]."""
+    def act(self, state_nd: np.ndarray, dt_nd: float,
+            applied_command_rad: Optional[float] = None) -> float:
+        """Rudder command [rad] for the ship state (7,), held for ``dt_nd`` [L/U_des].
+
+        The command before this one (the first interval's rate constraint and rate cost, the
+        fallbacks, PD-ILOS's anti-windup) is by default this controller's own last answer;
+        ``applied_command_rad`` [rad], where the caller knows the command the ship actually
+        got over the last step (another controller steered, or noise was added: the
+        imitation's expert labels), instead."""
         if self._path is None:
             raise RuntimeError("NMPCController.act called before reset")
         t0, c0 = time.perf_counter(), time.thread_time()
         s = check_state_nd(state_nd)
+        if applied_command_rad is not None:
+            self._last_cmd = float(applied_command_rad)
         self.last_errors = self.waypoints.update(
             float(s[X]), float(s[Y]), course_over_ground_rad(float(s[PSI]), float(s[U]),
                                                              float(s[V])))
