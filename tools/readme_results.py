@@ -34,11 +34,17 @@ def _f(value: Any, digits: int) -> str:
     return '-' if value is None else f'{value:.{digits}f}'
 
 
+#: controllers of the headline that are one configuration, not a group of seeds
+HEADLINE_SINGLES = ('pd', 'pd_tuned', 'pd_wheelover', 'nmpc', 'ddpg')
+
+
 def benchmark_rows(fig: Dict[str, Any]) -> Rows:
     """One row per controller group: mean RMS, mean rudder, ratio to the reference, done."""
     groups = fig['conditions'].get(BENCHMARK_CONDITION, {})
     rows = []
     for group, g in groups.items():
+        if g['n_seeds'] < 3 and group not in HEADLINE_SINGLES:
+            continue   # a one-seed experiment: in docs/benchmark/benchmark.md, not the headline
         seeds = f", {g['n_seeds']} seeds" if g['n_seeds'] > 1 else ''
         done = _f(g['n_completed'], 1).removesuffix('.0')
         if g.get('n_completed_v2') is not None:
@@ -101,6 +107,16 @@ def trainer_rows(fig: Dict[str, Any]) -> Rows:
     return [['DDPG trainer speed', '-', '-', more]]
 
 
+def nmpc_rows(fig: Dict[str, Any]) -> Rows:
+    """The NMPC's decision time (one thread); its tracking per path is in the file."""
+    t = fig['decision_ms']
+    rows = [['NMPC decision time, one thread', '-', '-',
+             f"median {t['median']:.2f} ms, p99 {t['p99']:.2f} ms over {fig['decisions']} "
+             f"decisions ({fig['horizon_nd']:g} L/U_des horizon); {fig['fallback_count']} "
+             f"fallbacks"]]
+    return rows
+
+
 def soak_rows(fig: Dict[str, Any]) -> Rows:
     return [[f"{fig['runs']} recorded runs", '-', '-',
              f"{fig['not_finished']} not finished, {fig['lost_states']} states and "
@@ -116,6 +132,7 @@ SECTIONS: List[tuple] = [
     ('maneuvers', 'IMO manoeuvres', 'ros2 run kcs_sim maneuvers', maneuver_rows),
     ('sim_bench', 'simulator speed', 'ros2 run kcs_sim bench', sim_bench_rows),
     ('trainer_bench', 'trainer speed', 'python -m training.speed.trainer', trainer_rows),
+    ('nmpc_bench', 'NMPC speed', 'python -m kcs_nmpc.bench', nmpc_rows),
     ('soak', 'soak', 'python3 tools/soak.py --runs 100 --out /tmp/soak', soak_rows),
 ]
 

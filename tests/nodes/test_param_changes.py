@@ -37,6 +37,7 @@ NODES = {
     'ilos': ('kcs_guidance.ilos_node', 'ILOSNode', 'kcs_guidance', 'ilos'),
     'pd_controller': ('kcs_guidance.pd_node', 'PDNode', 'kcs_guidance', 'pd_controller'),
     'agent': ('kcs_drl_agent.agent_node', 'AgentNode', 'kcs_drl_agent', 'agent'),
+    'nmpc': ('kcs_nmpc.nmpc_node', 'NMPCNode', 'kcs_nmpc', 'nmpc'),
     'recorder': ('kcs_recording.recorder', 'RecorderNode', 'kcs_recording', 'recorder'),
     'replay': ('kcs_recording.replay', 'ReplayNode', 'kcs_recording', 'replay'),
     'foxglove_bridge': ('kcs_foxglove.foxglove_bridge', 'FoxgloveBridge', 'kcs_foxglove',

@@ -9,6 +9,9 @@ from kcs_common.results import write_results
 
 ROOT = Path(__file__).resolve().parents[2]
 TOOL = ROOT / 'tools' / 'readme_results.py'
+#: the table's sections (one row each when nothing is generated), read from the tool
+N_SECTIONS = TOOL.read_text().split('SECTIONS: List[tuple] = [', 1)[1].split(']\n', 1)[0].count(
+    "\n    ('")
 
 
 def _tool(*args) -> subprocess.CompletedProcess:
@@ -40,7 +43,7 @@ def test_results_not_generated_yet_are_rows_that_say_so(tmp_path):
     assert _tool('--write', '--readme', readme, '--results', tmp_path / 'none').returncode == 0
     text = readme.read_text()
     assert 'old' not in text and text.endswith('<!-- results:end -->\n\nafter\n')
-    assert text.count('not generated yet') == 6
+    assert text.count('not generated yet') == N_SECTIONS
     assert 'not generated yet: `python -m training.benchmark`' in text
     assert _tool('--check', '--readme', readme, '--results', tmp_path / 'none').returncode == 0
 
