@@ -23,7 +23,8 @@ rollouts, then DAgger rounds; the policy file RL fine-tuning starts from (no rcl
 4. After each fit: ``policy_round<i>.*`` (safetensors + JSON as the trainers write, with
    ``imitation``: config, seed, the per-round figures), evaluated on the base config's
    validation paths and MDP episodes (``training.train.validation_figures``); ``policy_best``
-   by the base config's selection rule, ``policy_final`` the last round; ``summary.json``,
+   the round of the base config's selection rule (always one: see ``_rank``),
+   ``policy_final`` the last round; ``summary.json``,
    ``dataset.npz``, ``config.yaml``, ``imitation.log``.
 
 Rollout seeds: round i draws its paths from ``data.seed + i`` and its sea from that plus
@@ -59,7 +60,7 @@ from kcs_nmpc.nmpc import NMPCConfig, NMPCController
 from training.config import TrainConfig, load_config
 from training.envs.paper_mdp import BatchedShipEnv, EnvConfig
 from training.evaluation.heldout import HELDOUT_SEEDS, check_heldout
-from training.evaluation.validation import is_better_snapshot, run_paths, validation_paths
+from training.evaluation.validation import run_paths, selection_key, validation_paths
 from training.train import policy_metadata, repo_path, use_one_core, validation_figures
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -401,7 +402,7 @@ def run_imitation(cfg: ImitationConfig, run_dir: Path,
                        "validation_wall_s": time.perf_counter() - t0})
         meta = policy_metadata(cfg.train, imitation_metadata(cfg, rounds, expert_val))
         save_policy(actor, run_dir / f"policy_round{r}", meta)
-        if is_better_snapshot(val, best, cfg.train.validation):
+        if best is None or _rank(val, cfg.train) < _rank(best, cfg.train):
             best = val
             save_policy(actor, run_dir / "policy_best", meta)
         log(f"round {r}: +{stats['states']} states ({stats['cpu_s_per_labelled_state'] * 1e3:.2f}"
@@ -410,10 +411,20 @@ def run_imitation(cfg: ImitationConfig, run_dir: Path,
     save_policy(actor, run_dir / "policy_final", meta)
     data.save(run_dir / "dataset.npz")
     summary = {"status": "completed", "seed": cfg.file.seed, "best": best,
+               "best_qualifies": bool(best["success_rate"] >= cfg.train.validation.min_success),
                "expert_validation": expert_val, "rounds": rounds,
                "dataset_states": int(len(data))}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _rank(res: dict[str, Any], train: TrainConfig) -> tuple:
+    """A round's rank (lower is better): the base config's selection key, rounds that
+    qualify (MDP success >= ``validation.min_success``) first. Unlike the trainer's, some
+    round is always selected: fine-tuning needs a start (``best_qualifies`` in the summary)."""
+    v = train.validation
+    return (res["success_rate"] < v.min_success,
+            *selection_key(res, v.selection_rule, v.selection_rudder_weight_L_per_deg))
 
 
 def _brief(res: dict[str, Any]) -> str:

@@ -108,6 +108,7 @@ def test_the_written_policy_loads_and_acts_on_the_observation_the_env_builds(run
     cfg, out, summary = run
     assert [r["round"] for r in summary["rounds"]] == [0, 1]
     assert summary["dataset_states"] == 60 and (out / "dataset.npz").is_file()
+    assert (out / "policy_best.json").is_file() and "best_qualifies" in summary
     ctrl = DDPGController.from_file(out / "policy_final.json")
     meta = ctrl.metadata
     assert meta["observation"]["kind"] == "preview" and meta["imitation"]["seed"] == 3
