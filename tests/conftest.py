@@ -15,7 +15,7 @@ import pytest
 # (`make test &`, no job control: bash starts it with SIGINT ignored). An ignored SIGINT is
 # inherited by every node process the tests start, which then ignores NodeProcess.stop's
 # SIGINT until its main has a handler in place: a node stopped in its first second waited 10 s
-# for the SIGTERM (2 such stops in one suite run started that way, 2026-12-18). A handler of
+# for the SIGTERM (2 such stops in one suite run started that way). A handler of
 # Python's is reset to the default by exec, so the nodes start with a SIGINT that works.
 # (NodeProcess.stop now sends SIGTERM first to a node that inherited SIGINT ignored; this
 # keeps the tests' nodes as they are when started from a terminal.)

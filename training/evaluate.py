@@ -23,11 +23,11 @@ variant with a richer observation trained on multi-waypoint paths; none is shipp
 (``cases`` only, one row per scenario and controller, ``training.benchmark.scenario_file_cases``).
 The held-out benchmark with the Pareto plot is ``python -m training.benchmark``.
 
-``sea_states`` (issue 10, ``training.robustness``): every controller on the ellipse, the eight
+``sea_states`` (``training.robustness``): every controller on the ellipse, the eight
 and the held-out test paths in every named sea state of ``kcs_sim/sea_states.yaml`` (or those
 of ``--sea-states``; ``none`` skips it); ``--sea-plot PNG`` draws the error against sea state.
 
-``faults`` (issue 13, ``training.faults``, the same code as ``python -m training.faults``):
+``faults`` (``training.faults``, the same code as ``python -m training.faults``):
 PD-ILOS and DDPG under command latency 0/1/3 steps and 10 % dropped commands (seeds 0, 1, 2),
 hold limit 3 steps, on quadrant_1, ellipse_calm, eight_calm; ``--no-faults`` skips it.
 

@@ -1,4 +1,4 @@
-"""How PD-ILOS and DDPG degrade under command faults (issue 13), in process.
+"""How PD-ILOS and DDPG degrade under command faults, in process.
 
     python -m training.faults [--scenarios ellipse_calm eight_calm quadrant_1]
         [--hold-limit-steps 3] [--seeds 0 1 2] [--policy PATH] [--json]

@@ -1,5 +1,5 @@
 """Robustness table: every controller on the ellipse, the eight and the held-out test paths in
-every named sea state of ``kcs_sim/sea_states.yaml`` (issue 10).
+every named sea state of ``kcs_sim/sea_states.yaml``.
 
 In process (``kcs_guidance.runner.run_closed_loop`` with ``sea=``; the sea replaces the
 scenario's wind; at slow revolutions the ship starts at their steady speed). Metrics of

@@ -59,7 +59,7 @@ def test_recorder_sigkilled_in_a_realtime_graph_keeps_all_but_the_last_second(
     # (monotonic receipt time, step). With the state's history (transient local), as the
     # recorder subscribes: a subscriber whose side of the DDS match completed after step 0 was
     # sent still gets it. A volatile one missed state 0 once under load (2 test processes and a
-    # busy core, 2026-12-21), and the bag's state 0 then looked like one never published.
+    # busy core), and the bag's state 0 then looked like one never published.
     received = []
     ros_node.create_subscription(ShipState, m.TOPIC_STATE,
                                  lambda s: received.append((time.monotonic(), s.step)),

@@ -1,5 +1,5 @@
 """`ros2 run kcs_sim disturbance` with the simulator: the same trajectory as the core and the
-in-process runner in lockstep with wind, gusts and current on; bad seas refused (issue 10)."""
+in-process runner in lockstep with wind, gusts and current on; bad seas refused."""
 from __future__ import annotations
 
 import math

@@ -1,4 +1,4 @@
-"""`ros2 param set` on every parameter of every node (issue 13): a read-only parameter is
+"""`ros2 param set` on every parameter of every node: a read-only parameter is
 refused with rclpy's read-only reason; a changeable one refuses an invalid value naming the
 problem and changing nothing, and a valid value changes the node's behaviour accordingly.
 

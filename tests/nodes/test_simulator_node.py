@@ -365,7 +365,7 @@ def test_a_run_halted_by_max_steps_runs_on_when_it_is_raised(node_process, ros_n
                              executor=ros_node.executor_), sim.output()
     assert max(st.step for st in ctrl.states) == 3
     # roskit.ros2 asks again on 'Node not found': a fresh CLI process that had not yet
-    # discovered the simulator on a loaded machine failed this test once (2026-12-18).
+    # discovered the simulator on a loaded machine failed this test once.
     res = roskit.ros2('param', 'set', '/simulator', 'max_steps', '6')
     assert res.returncode == 0, (res.stdout, res.stderr)
     assert ctrl.wait_steps(ros_node.executor_, 6), ctrl.report() + sim.output()

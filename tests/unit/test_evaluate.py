@@ -64,7 +64,7 @@ def test_evaluate_reports_every_case_and_the_success_rate():
 
 def _assert_fault_table_is_training_faults(faults: dict) -> None:
     """evaluate's fault section: PD-ILOS and DDPG under latency 0/1/3 steps and 10 % drops,
-    the very rows `python -m training.faults --json` prints (issue 13)."""
+    the very rows `python -m training.faults --json` prints."""
     import contextlib
     import io
     import json

@@ -1,4 +1,4 @@
-"""Training env disturbances (issue 10): off = the paper's MDP, fixed sea state, randomised."""
+"""Training env disturbances: off = the paper's MDP, fixed sea state, randomised."""
 import numpy as np
 import pytest
 

@@ -1,5 +1,5 @@
 """Model core with disturbances: paper model bit for bit, reference derivative, current,
-Blendermann wind loads, relative air velocity, propeller revolutions (issue 10)."""
+Blendermann wind loads, relative air velocity, propeller revolutions."""
 import hashlib
 import json
 import math

@@ -1,4 +1,4 @@
-"""Wind-keeping report: steady rudder, drift and crab to hold a straight track (issue 10)."""
+"""Wind-keeping report: steady rudder, drift and crab to hold a straight track."""
 import math
 
 import pytest

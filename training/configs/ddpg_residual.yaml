@@ -1,4 +1,4 @@
-# Residual DDPG (issue 11): the tuned PD-ILOS (training/configs/pd_tuned.yaml) plus a learned
+# Residual DDPG: the tuned PD-ILOS (training/configs/pd_tuned.yaml) plus a learned
 # correction bounded by 5 deg (kcs_drl_agent.action, residual mode): with a zero correction it
 # is pd_tuned exactly. The correction sees the paper's observation plus the next corner
 # (anticipation) and the rudder angle; episodes of 4 waypoints with corners of 0-130 deg;

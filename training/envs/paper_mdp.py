@@ -110,7 +110,7 @@ class EnvConfig:
     action_mode: str = "absolute"
     residual_limit_deg: float = 10.0
     residual_pd_ilos: dict = field(default_factory=dict)
-    # disturbances (issue 10; not in the paper): None = off = calm water, the paper's MDP; else
+    # disturbances (not in the paper): None = off = calm water, the paper's MDP; else
     # a mapping validated by training.envs.sea.SeaConfig (fixed sea state or randomised ranges)
     sea: Optional[dict] = None
     # the preview observation (kcs_drl_agent.observation, kind "preview"): the path ahead, with

@@ -1,4 +1,4 @@
-"""Disturbances of the training environment (issue 10): off, a fixed sea state, or randomised.
+"""Disturbances of the training environment: off, a fixed sea state, or randomised.
 
 The config section ``env.sea`` (a mapping, absent or ``null`` = off = the paper's calm MDP, bit
 for bit) is validated here (``kcs_common.config_io``: field and problem named):

@@ -6,7 +6,7 @@ Inside a ctypes callback, a ``__del__`` or a weakref callback that exception is 
 into Python through ctypes while it loads the model (llvmlite's object cache), so a Ctrl-C in
 the first half second of a node's start could be lost: the node came up and ran on, and
 ``NodeProcess.stop`` waited 10 s for it before sending SIGTERM (1 of 22 start-up delays
-tried, 2026-12-18). :func:`record_sigint` keeps Python's behaviour (it raises
+tried). :func:`record_sigint` keeps Python's behaviour (it raises
 KeyboardInterrupt) and remembers the signal, so that the node's main
 (:func:`kcs_common.node_utils.run_node`) can end a start that was interrupted.
 

@@ -332,7 +332,7 @@ def _spin(executor) -> None:
     """``executor.spin()``, in waits of at most SPIN_WAKE_S, until a signal asked the node to
     stop (seen between two waits: Python runs a signal's handler only then) or its context was
     shut down (at_path_end=stop). The bound also guards against a lost wake-up: with rclpy's
-    handlers, in 3 of 38 runs of tests/graph/test_foundation.py (2026-12-18) an idle wind node sat in
+    handlers, in 3 of 38 runs of tests/graph/test_foundation.py an idle wind node sat in
     rcl_wait 10 s after its SIGINT, until the SIGTERM, with its context already shut down."""
     while node_running(executor.context):
         executor.spin_once(timeout_sec=SPIN_WAKE_S)

@@ -1,4 +1,4 @@
-# Named sea states (issue 10): calm and Beaufort 4 / 6 / 8, each alone and with a 0.5 and a
+# Named sea states: calm and Beaufort 4 / 6 / 8, each alone and with a 0.5 and a
 # 1.0 m/s current, at the design speed (24 kn, 1.925 rev/s) and at a slow speed (0.8 rev/s,
 # about 10 kn through the water: kcs_sim.model.steady_surge_nd(0.8) = 0.416 U_des = 10.0 kn).
 # Loaded by kcs_sim.sea.load_sea_states (strict: unknown keys, strings for numbers, NaN and
