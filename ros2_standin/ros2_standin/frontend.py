@@ -208,6 +208,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except RuntimeError as exc:
         print(exc, file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # `ros2 topic echo ... | head`: the reader left; end as ros2cli does, without a
+        # traceback (stdout is pointed at devnull so that the exit's flush cannot fail too)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == '__main__':
