@@ -78,8 +78,8 @@ validation:                     # selection on seeded random paths, never the he
   max_turn_deg: 150.0
   n_episodes: 64
   min_success: 0.5              # share of training-distribution episodes that reach the end:
-                                # the NMPC itself reaches 0.61 on 64 of them (some seas are
-                                # beyond any controller: 1.2 m/s across at 0.7 rev/s)
+                                # the NMPC expert reaches 0.61 on 64 of them (its model is calm
+                                # water; these seas hold currents to 1.2 m/s at 0.7 rev/s)
   selection_rule: error_and_effort
   selection_rudder_weight_L_per_deg: 0.02
 controller:
