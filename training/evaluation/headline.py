@@ -15,20 +15,17 @@ from collections import defaultdict
 from typing import Any, Dict, List, Optional
 
 from kcs_guidance.metrics import geometric_mean_ratio
+from training.evaluation.protocol_v2 import rms_by_kind
 
 REFERENCE = 'pd_tuned'
 SKIPPED_KINDS = ('pd_frontier',)
-
-
-def _rms_by_kind(row: Dict[str, Any]) -> Dict[str, float]:
-    return {k: v['rms_cte_L'] for k, v in (row.get('by_kind') or {}).items()}
 
 
 def ratio_to_reference(row: Dict[str, Any], ref: Optional[Dict[str, Any]]) -> Optional[float]:
     """The row's geometric-mean RMS ratio to ``ref`` (None without a reference or a category)."""
     if row.get('v2'):
         return row['v2'].get('gm_rms_ratio')
-    mine, theirs = _rms_by_kind(row), _rms_by_kind(ref or {})
+    mine, theirs = rms_by_kind(row), rms_by_kind(ref or {})
     if not theirs or set(theirs) - set(mine):
         return None
     return geometric_mean_ratio({k: mine[k] for k in theirs}, theirs)

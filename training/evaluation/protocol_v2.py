@@ -68,8 +68,9 @@ def protocol_commit(path: Path = PROTOCOL_FILE, repo_root: Path = REPO_ROOT
     return {"file": rel, "commit": sha}
 
 
-def _rms_by_kind(row: dict[str, Any]) -> dict[str, float]:
-    return {k: v["rms_cte_L"] for k, v in row["by_kind"].items()}
+def rms_by_kind(row: dict[str, Any]) -> dict[str, float]:
+    """A benchmark row's mean RMS cross-track error [L] per path category (none: {})."""
+    return {k: v["rms_cte_L"] for k, v in (row.get("by_kind") or {}).items()}
 
 
 def add_ratios(rows: list[dict[str, Any]], reference: str = REFERENCE) -> None:
@@ -82,8 +83,8 @@ def add_ratios(rows: list[dict[str, Any]], reference: str = REFERENCE) -> None:
             r["v2"] = None
             continue
         r["v2"] = {"reference": reference,
-                   "rms_ratio_by_kind": category_ratios(_rms_by_kind(r), _rms_by_kind(ref)),
-                   "gm_rms_ratio": geometric_mean_ratio(_rms_by_kind(r), _rms_by_kind(ref))}
+                   "rms_ratio_by_kind": category_ratios(rms_by_kind(r), rms_by_kind(ref)),
+                   "gm_rms_ratio": geometric_mean_ratio(rms_by_kind(r), rms_by_kind(ref))}
 
 
 def best_classical(cond_rows: list[dict[str, Any]]) -> Optional[dict[str, Any]]:
@@ -97,15 +98,15 @@ def seed_checks(row: dict[str, Any], best: dict[str, Any], nmpc: Optional[dict[s
                 cost: dict[str, dict[str, float]]) -> dict[str, Any]:
     """The moonshot's tests of one seed in one condition, each with its margin; a test that
     needs the NMPC is None when there is no NMPC row."""
-    mine = _rms_by_kind(row)
-    cat = category_ratios(mine, _rms_by_kind(best))
+    mine = rms_by_kind(row)
+    cat = category_ratios(mine, rms_by_kind(best))
     out: dict[str, Any] = {
-        "gm_vs_best": geometric_mean_ratio(mine, _rms_by_kind(best)),
+        "gm_vs_best": geometric_mean_ratio(mine, rms_by_kind(best)),
         "rudder_excess_deg": row["mean_abs_rudder_deg"] - best["mean_abs_rudder_deg"],
         "worst_category": max(cat, key=cat.get), "worst_category_ratio": max(cat.values()),
         "gm_vs_nmpc": None, "cost_factor": None}
     if nmpc is not None:
-        out["gm_vs_nmpc"] = geometric_mean_ratio(mine, _rms_by_kind(nmpc))
+        out["gm_vs_nmpc"] = geometric_mean_ratio(mine, rms_by_kind(nmpc))
         mine_us = cost.get(row["controller"], {}).get("median_us")
         nmpc_us = cost.get(nmpc["controller"], {}).get("median_us")
         if mine_us and nmpc_us:
