@@ -48,6 +48,8 @@ CONTROLLERS = ('pd', 'ddpg', 'nmpc')
 #: (package, executable) of each controller's nodes besides the simulator
 CONTROLLER_NODES = {'pd': [('kcs_guidance', 'ilos'), ('kcs_guidance', 'pd_controller')],
                     'ddpg': [('kcs_drl_agent', 'agent')], 'nmpc': [('kcs_nmpc', 'nmpc')]}
+#: the executables that listen to the ship state: the simulator waits for each to subscribe
+STATE_LISTENERS = {'recorder'} | {exe for nodes in CONTROLLER_NODES.values() for _, exe in nodes}
 
 
 def scenario_labels(scenario) -> Dict[str, str]:
@@ -132,10 +134,7 @@ def graph_nodes(scenario, controller: str, out: Path, *, mode: str = 'lockstep',
         sim['wait_for_sources'] = ','.join(involved)   # their command sources
         # The simulator swaps itself at the step: exact in lockstep and in real time.
         sim['swap_to'], sim['swap_at_step'] = swap[0], int(swap[1])
-    sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes
-                                      if exe == 'recorder' or any(
-                                          exe == e for n in CONTROLLER_NODES.values()
-                                          for _, e in n))
+    sim['wait_for_subscribers'] = sum(1 for _, exe, _ in nodes if exe in STATE_LISTENERS)
     nodes.append(('kcs_sim', 'simulator', sim))
     for _, _, params in nodes:
         params.setdefault('use_sim_time', True)
