@@ -27,8 +27,8 @@ rollouts, then DAgger rounds; the policy file RL fine-tuning starts from (no rcl
    ``policy_final`` the last round; ``summary.json``,
    ``dataset.npz``, ``config.yaml``, ``imitation.log``.
 
-Rollout seeds: round i draws its paths from ``data.seed + i`` and its sea from that plus
-``SEA_SEED_OFFSET``; none may be a held-out seed (``training.evaluation.heldout``), checked.
+Rollout seeds: round i of seed k (``--seed``, else the file's) draws its paths from
+``data.seed + 100 k + i`` and its sea from that plus ``SEA_SEED_OFFSET``; none may be a held-out seed (``training.evaluation.heldout``), checked.
 """
 
 from __future__ import annotations
@@ -66,6 +66,8 @@ from training.train import policy_metadata, repo_path, use_one_core, validation_
 REPO_ROOT = Path(__file__).resolve().parents[1]
 #: the sea generator's seed of a round is its path seed plus this
 SEA_SEED_OFFSET = 1_000_000
+#: the path seeds of seed k start at data.seed + SEED_STRIDE * k (room for 99 DAgger rounds)
+SEED_STRIDE = 100
 MAX_CONFIG_BYTES = 64 * 1024   #: largest imitation config file read [bytes]
 
 
@@ -157,8 +159,9 @@ def config_from_dict(data: Any, source: str = "<dict>",
 
 
 def rollout_seeds(cfg: ImitationConfig, round_index: int) -> tuple[int, int]:
-    """(path seed, sea seed) of round ``round_index`` (module doc)."""
-    path_seed = cfg.file.data.seed + round_index
+    """(path seed, sea seed) of round ``round_index`` (module doc): each seed of a group
+    sails its own paths and seas (seed 0 draws from ``data.seed`` itself)."""
+    path_seed = cfg.file.data.seed + SEED_STRIDE * cfg.file.seed + round_index
     return path_seed, path_seed + SEA_SEED_OFFSET
 
 
@@ -438,6 +441,8 @@ def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(REPO_ROOT / "training/configs/imitation_preview.yaml"))
+    ap.add_argument("--seed", type=int, default=None,
+                    help="override the file's seed (network, split, noise and rollout paths)")
     ap.add_argument("--rounds", type=int, default=None, help="DAgger rounds (dagger.rounds)")
     ap.add_argument("--run-dir", default=None, help="default training/runs/<name>_s<seed>")
     ap.add_argument("--expert-states", type=int, default=None, help="data.states")
@@ -449,6 +454,8 @@ def _parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
 def _with_overrides(data: Any, args: argparse.Namespace) -> dict[str, Any]:
     """The file's mapping with the command line's overrides in their sections."""
     out = json.loads(json.dumps(data if isinstance(data, dict) else {}))
+    if args.seed is not None:
+        out["seed"] = args.seed
     for section, key, value in (("dagger", "rounds", args.rounds),
                                 ("data", "states", args.expert_states),
                                 ("dagger", "states_per_round", args.dagger_states),

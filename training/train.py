@@ -324,7 +324,7 @@ class Trainer:
         #: where the actor started (ddpg.init_actor: a cloned policy), or None
         self.init_actor = None if not cfg.ddpg.init_actor else start_actor_from(
             self.learner, repo_path(cfg.ddpg.init_actor), cfg.env.observation_spec,
-            cfg.env.action_spec)
+            cfg.env.action_spec, self.seeds)
         self.env.reset()
         self.env_steps = 0
         if len(self.seeds) > 1:

@@ -169,7 +169,7 @@ def test_a_bad_imitation_config_exits_2_naming_the_field(tmp_path, capsys, chang
 
 def test_rollout_seeds_never_reach_the_heldout_suite():
     with pytest.raises(ConfigError, match="data.seed"):
-        _cfg(seed=9_100_001 - 1)
+        _cfg(seed=9_100_001 - 1 - im.SEED_STRIDE * SMALL["seed"])   # round 1 of seed 3
 
 
 def test_a_missing_init_actor_exits_2_naming_the_field(tmp_path, capsys):
@@ -187,3 +187,25 @@ def test_a_checkpoint_from_before_the_fine_tuning_options_still_resumes(tmp_path
     old = {**now, "ddpg": {k: v for k, v in now["ddpg"].items()
                            if k not in ("init_actor", "actor_warmup_steps")}}
     _check_same_config(tmp_path / "c.pt", old, now)                     # accepted
+
+
+def test_each_seed_of_a_group_sails_its_own_rollouts_and_starts_from_its_own_clone(run, tmp_path):
+    from training.train import Trainer
+    cfg, out, _ = run
+    seeds = {k: im.rollout_seeds(im.config_from_dict({**SMALL, "seed": k}, "t", train=_base()), 1)
+             for k in (0, 3)}
+    assert seeds[0] == (78, 78 + im.SEA_SEED_OFFSET) and seeds[3] == (378, 378 + im.SEA_SEED_OFFSET)
+    for k, name in ((0, "policy_round0"), (1, "policy_round1")):      # two different clones
+        for ext in (".json", ".safetensors"):
+            (tmp_path / f"clone_s{k}{ext}").write_bytes((out / f"{name}{ext}").read_bytes())
+    base = _base()
+    ddpg = dataclasses.replace(base.ddpg, init_actor=str(tmp_path / "clone_s{seed}.json"))
+    trainer = Trainer(dataclasses.replace(base, num_envs=2, ddpg=ddpg), tmp_path / "runs",
+                      progress=False, seeds=[0, 1])
+    obs = torch.from_numpy(trainer.env.obs[:1])
+    with torch.no_grad():
+        for k in (0, 1):
+            clone = DDPGController.from_file(tmp_path / f"clone_s{k}.json").actor
+            np.testing.assert_allclose(trainer.learner.actor_module(k)(obs),
+                                       clone(obs), atol=1e-6)
+    assert len(trainer.init_actor["weights_sha256"]) == 2

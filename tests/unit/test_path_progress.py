@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kcs_guidance.paths import PathError
-from kcs_guidance.progress import PathProgress
+from kcs_guidance.progress import PathProgress, end_reached
 
 CORNER = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])     # north 10 L, then east 10 L
 
@@ -103,3 +103,28 @@ def test_rows_are_independent_and_bad_input_is_refused():
         PathProgress(1, 1.0, 0.0)
     with pytest.raises(ValueError, match="window_back_L"):
         PathProgress(1, -1.0, 2.0)
+
+
+def test_the_end_by_progress_past_the_normal_or_inside_the_last_circle():
+    # hand values of end_reached: length 20 L, last segment from s = 10 L, circle 0.5 L
+    assert end_reached(20.0, 20.0, 10.0, 3.0, 0.5)               # the end's normal passed
+    assert end_reached(19.7, 20.0, 10.0, 0.4, 0.5)               # inside the circle, last leg
+    assert not end_reached(19.0, 20.0, 10.0, 1.0, 0.5)           # short of both
+    assert not end_reached(9.0, 20.0, 10.0, 0.4, 0.5)            # a circle hit from leg one
+    got = end_reached(np.array([20.0, 19.0]), 20.0, 10.0, np.array([3.0, 1.0]), 0.5)
+    np.testing.assert_array_equal(got, [True, False])
+
+
+def test_a_ship_that_cuts_the_last_corner_wide_still_ends_the_path():
+    # a U-turn path whose middle waypoint the ship passes 2 L inside: no circle of acceptance
+    # of 1 L holds it, but the progress runs past the end of the last leg
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]])
+    p = _one(path)
+    track = [(x, 0.0) for x in np.arange(0.5, 8.5, 0.5)] + [(8.5, 1.0), (8.5, 2.5)] + \
+        [(x, 4.2) for x in np.arange(8.0, -1.0, -0.5)]
+    ended = []
+    for x, y in track:
+        p.update(None, np.array([x]), np.array([y]))
+        ended.append(bool(p.end_reached(None, np.array([x]), np.array([y]), 0.5)[0]))
+    first = ended.index(True)
+    assert track[first][0] <= 0.5 and all(ended[first:]) and not any(ended[:first])

@@ -124,3 +124,24 @@ def test_a_preview_policy_file_loads_and_the_agents_configured_observation_is_ch
         DDPGController.from_file(meta, observation_names=preview_names((1.0, 5.0)))
     with pytest.raises(PolicyLoadError, match="agent configuration"):
         DDPGController.from_file(meta, observation_names=names[:3])
+
+
+def test_a_preview_controller_ends_by_progress_where_its_waypoint_manager_would_not():
+    cfg = load_config(ROOT / "training" / "configs" / "sac_preview.yaml")
+    ctrl = _controllers(cfg, 1)[0]
+    path = np.array([[10.0, 0.0], [10.0, 4.0], [0.0, 4.0]])      # a U-turn, cut 1.5 L inside
+    track = [(x, 0.0, 0.0) for x in np.arange(0.0, 8.5, 0.5)] + [(8.5, 1.0, 90.0),
+             (8.5, 2.5, 135.0)] + [(x, 4.2, 180.0) for x in np.arange(8.0, -1.5, -0.5)]
+    state = np.zeros(STATE_SIZE)
+    state[U] = 1.0
+    ctrl.reset(path, state)
+    ends = []
+    for x, y, psi_deg in track:
+        state[X], state[Y], state[PSI] = x, y, math.radians(psi_deg)
+        assert ctrl.act(state, cfg.env.dt_nd) is not None
+        ends.append(ctrl.finished)
+    assert not ctrl.waypoints.finished                 # its manager still waits for (10, 0)
+    first = ends.index(True)
+    assert track[first][0] <= 0.5 and not any(ends[:first])
+    ctrl.reset(path, np.r_[np.zeros(3), 0.0, 0.0, 0.0, 0.0] + np.eye(STATE_SIZE)[U])
+    assert not ctrl.finished                           # a new path starts unfinished

@@ -70,7 +70,7 @@ ddpg:
   noise_sigma_rad: 0.0698
   actor_preact_penalty: 0.0
   learning_starts: 10000        # the clone's own (sampled) rollouts fill the buffer first
-  init_actor: training/runs/imitation_preview_s0/policy_best.json
+  init_actor: training/runs/imitation_preview_s{seed}/policy_best.json   # seed k from clone k
   actor_warmup_steps: 10000     # critic-only gradient steps (100 000 transitions)
 validation:                     # selection on seeded random paths, never the held-out suite
   interval_steps: 40000

@@ -26,8 +26,9 @@ state after the step,
           [- cross_track_penalty |d_c|]
 (progress in L per non-dimensional time: about 1 at design speed along the path); no bonus
 for reaching a waypoint or the end. The episode ends (true terminal) when the waypoint
-manager finishes the last waypoint (the controller's rule: its circle of acceptance or its
-normal; a success when within ``end_tolerance_L`` of the path), or the model leaves its
+manager finishes the last waypoint (its circle of acceptance or its normal) or the progress
+reaches the end (``kcs_guidance.progress.end_reached``, the preview controller's and the
+NMPC's rule; a success when within ``end_tolerance_L`` of the path), or the model leaves its
 domain; it is truncated (bootstrapped, counted as ``missed``) when |e| exceeds
 ``off_path_limit_L`` (no escape from the penalties by leaving) or at the time limit.
 
@@ -487,8 +488,9 @@ class BatchedShipEnv:
             reward -= c.rudder_change_penalty * (a - self.prev_action) ** 2
         if c.cross_track_penalty > 0:
             reward -= c.cross_track_penalty * np.abs(d_c)
-        if c.reward_kind == "path":          # no bonus: the end is where the manager finishes
-            return reward, err["finished"].copy()
+        if c.reward_kind == "path":          # no bonus: the end is the manager's or by progress
+            return reward, err["finished"] | self.progress.end_reached(
+                rows, self.states[:, X], self.states[:, Y], c.goal_radius_L)
         on_last = k == self.manager.n_waypoints - 1
         success = on_last & (d_wp <= c.goal_radius_L)
         return reward + np.where(success, c.goal_reward, 0.0), success

@@ -3,7 +3,9 @@
 ``ddpg.init_actor: PATH`` (a policy's ``.json``, e.g. the behaviour-cloned / DAgger actor of
 ``python -m training.imitation``), read by ``training.train`` right after the learner is built:
 
-- every seed's actor takes the file's weights. The file's network (obs size, hidden widths,
+- every seed's actor takes the file's weights; a path holding ``{seed}`` names one file per
+  seed (``training/runs/imitation_preview_s{seed}/policy_best.json``: seed k starts from
+  clone k). The file's network (obs size, hidden widths,
   activation, action scale), observation definition and action mode must be the run's;
   anything else is refused (:class:`InitActorError`, naming the file and both values);
 - SAC's actor has a second output, the log-std head, which a cloned (deterministic) actor
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import torch
 from torch import nn
@@ -73,22 +75,31 @@ def initial_log_std(cfg: Any) -> float:
     return math.log(sigma)
 
 
-@torch.no_grad()
-def start_actor_from(learner: Any, path: str | Path, spec: ObservationSpec,
-                     action: ActionSpec) -> dict[str, Any]:
-    """Load the policy file ``path`` into every seed's actor of ``learner`` (a DDPGLearner or
-    TwinCriticLearner) and copy the targets (module doc). Returns what the log records."""
-    path = Path(path)
+def _load_checked(path: Path, learner: Any, spec: ObservationSpec, action: ActionSpec
+                  ) -> tuple[Any, dict[str, Any]]:
     try:
         actor, meta = load_policy(path)
     except PolicyLoadError as exc:
         raise InitActorError(str(exc)) from None
     _check_match(path, actor, meta, learner, spec, action)
-    linears = [m for m in actor.net if isinstance(m, nn.Linear)]
+    return actor, meta
+
+
+@torch.no_grad()
+def start_actor_from(learner: Any, path: str | Path, spec: ObservationSpec,
+                     action: ActionSpec, seeds: Sequence[int] = (0,)) -> dict[str, Any]:
+    """Load the policy file ``path`` into every seed's actor of ``learner`` (a DDPGLearner or
+    TwinCriticLearner; ``seeds``: its seeds in stack order, which ``{seed}`` in the path
+    takes) and copy the targets (module doc). Returns what the log records."""
+    if len(seeds) != learner.k:
+        raise ValueError(f"{len(seeds)} seeds for a stack of {learner.k}")
+    paths = [Path(str(path).replace("{seed}", str(int(s)))) for s in seeds]
+    loaded = [_load_checked(p, learner, spec, action) for p in paths]
     params = learner._pa
     extra_outputs = params[-1].shape[-1] - 1          # SAC: the log-std head
     log_std = initial_log_std(learner.cfg) if extra_outputs else None
-    for k in range(learner.k):
+    for k, (actor, _) in enumerate(loaded):
+        linears = [m for m in actor.net if isinstance(m, nn.Linear)]
         for i, lin in enumerate(linears):
             w, b = params[2 * i][k], params[2 * i + 1][k, 0]
             w.zero_()
@@ -98,5 +109,7 @@ def start_actor_from(learner: Any, path: str | Path, spec: ObservationSpec,
         if extra_outputs:
             params[-1][k, 0, 1:] = log_std
     learner.target.flat.copy_(learner.params.flat)
-    return {"init_actor": str(path), "weights_sha256": meta.get("weights_sha256"),
+    shas = [meta.get("weights_sha256") for _, meta in loaded]
+    return {"init_actor": str(paths[0]) if len(paths) == 1 else [str(p) for p in paths],
+            "weights_sha256": shas[0] if len(shas) == 1 else shas,
             "sac_initial_log_std": log_std}

@@ -167,6 +167,7 @@ class DDPGController:
         #: PathErrors of the last ``act`` (course_error_rad = chi_e of the observation), or None
         self.last_errors: Optional[PathErrors] = None
         self.source = ""
+        self._progress_finished = False
         self._ready = False
 
     @classmethod
@@ -196,8 +197,11 @@ class DDPGController:
 
     @property
     def finished(self) -> bool:
-        """True once the last waypoint is reached (this controller's switching rule)."""
-        return self._ready and self.waypoints.finished
+        """True once the last waypoint is reached: this controller's switching rule, or for
+        the preview kind also the end by progress (``kcs_guidance.progress.end_reached``,
+        the NMPC's and the training env's rule), so that a corner cut wider than a circle of
+        acceptance does not leave the ship sailing on past the end."""
+        return self._ready and (self.waypoints.finished or self._progress_finished)
 
     def reset(self, waypoints_L: np.ndarray, state_nd: np.ndarray) -> None:
         """New path from the ship's position in ``state_nd`` (7,)."""
@@ -207,6 +211,7 @@ class DDPGController:
             self.progress.reset_rows([0], [np.vstack((s[[X, Y]].reshape(1, 2),
                                                       self.waypoints.waypoints_L))])
         self.last_command_rad = 0.0
+        self._progress_finished = False
         if self.base is not None:
             self.base.reset(waypoints_L, s)
         self.last_reason = ""
@@ -253,4 +258,6 @@ class DDPGController:
             course_over_ground_rad(float(s[PSI]), float(s[U]), float(s[V])), err.path_angle_rad)
         obs, _, _ = observe_preview(self.progress, s, self.spec, self.last_command_rad,
                                     self.disturbance)
+        self._progress_finished |= bool(self.progress.end_reached(
+            None, s[X], s[Y], self.waypoints.final_radius_L)[0])
         return obs, err, chi_e

@@ -28,6 +28,12 @@ is the distance to the nearer leg, not to the active segment of a waypoint manag
 :meth:`PathProgress.points_ahead` gives the points at arclength s + d_j; past the end the
 polyline is continued straight along its last segment (the ship is never drawn to the end
 point as to a target).
+
+:func:`end_reached` is the end of a path by progress, the one rule of every controller that
+follows the path by its arclength (the NMPC, the preview policies, their training env): the
+closest point has passed the end of the last segment (its normal), or the ship is within the
+final circle of acceptance while its progress is on the last segment. A corner cut wider
+than a waypoint manager's circle then still ends the path, as the progress says it has.
 """
 
 from __future__ import annotations
@@ -51,6 +57,23 @@ def check_window(back_L: float, ahead_L: float) -> tuple[float, float]:
     if ahead_L <= 0.0:
         raise ValueError(f"window_ahead_L must be > 0, got {ahead_L!r}")
     return float(back_L), float(ahead_L)
+
+
+#: slack of the "progress at the path's length" test [L] (cumulative sums of the segments)
+_END_EPS_L = 1e-9
+
+
+def end_reached(s_L, length_L, last_segment_s_L, distance_to_end_L, final_radius_L: float):
+    """Whether a path is finished by progress (see the module doc); arrays or floats [L].
+
+    ``s_L``: the progress; ``length_L``: the path's length; ``last_segment_s_L``: the
+    arclength where its last segment starts; ``distance_to_end_L``: from the ship to the last
+    waypoint; ``final_radius_L``: the last waypoint's circle of acceptance.
+    """
+    s = np.asarray(s_L, dtype=float)
+    out = (s >= np.asarray(length_L) - _END_EPS_L) | (
+        (np.asarray(distance_to_end_L) <= final_radius_L) & (s >= np.asarray(last_segment_s_L)))
+    return bool(out) if out.ndim == 0 else out
 
 
 class PathProgress:
@@ -181,3 +204,17 @@ class PathProgress:
         r = np.arange(len(rows))[:, None]
         t = (target - s0[r, k]) / self._len[rows][r, k]
         return self._a[rows][r, k] + t[..., None] * self._d[rows][r, k]
+
+    def end_reached(self, rows: Optional[np.ndarray], x_L: np.ndarray, y_L: np.ndarray,
+                    final_radius_L: float) -> np.ndarray:
+        """:func:`end_reached` of ships ``rows`` (None: all) at positions (R,) [L], on the
+        progress of the last :meth:`update` (R,) bool."""
+        rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        last = self.n_segments[rows] - 1
+        r = np.arange(len(rows))
+        end = self._a[rows][r, last] + self._d[rows][r, last]
+        dist = np.hypot(np.asarray(x_L, dtype=float).reshape(-1) - end[:, 0],
+                        np.asarray(y_L, dtype=float).reshape(-1) - end[:, 1])
+        return np.asarray(end_reached(self.s_L[rows], self.total_length_L[rows],
+                                      self._s0[rows][r, last], dist, final_radius_L),
+                          dtype=bool).reshape(-1)

@@ -41,6 +41,7 @@ import numpy as np
 from kcs_common.angles import ssa
 from kcs_common.state import DELTA, PSI, STATE_SIZE, U, V, X, Y, check_state_nd
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
+from kcs_guidance.progress import end_reached
 from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIUS_L,
                                     WaypointManager, path_geometry, course_over_ground_rad)
 from kcs_nmpc.codegen import compiled_function
@@ -387,8 +388,8 @@ class NMPCController:
         self.s_L = float(proj.s_L[0])
         path = self._path
         end = path.end_L
-        near_end = math.hypot(s[X] - end[0], s[Y] - end[1]) <= cfg.final_radius_L
-        if self.s_L >= path.length_L or (near_end and self.s_L >= path.last_segment_s_L):
+        if end_reached(self.s_L, path.length_L, path.last_segment_s_L,
+                       math.hypot(s[X] - end[0], s[Y] - end[1]), cfg.final_radius_L):
             self._progress_finished = True
 
     def force_failures(self, n: int = 1) -> None:
