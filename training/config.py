@@ -54,7 +54,7 @@ class ValidationConfig:
     min_success: float = 0.98
     start_after_steps: int = 200_000
     keep_snapshots: bool = True          # actor of every validation in snapshots/ (18 kB each)
-    selection_rule: str = "paths_then_rms"           # or "error_and_effort"
+    selection_rule: str = "paths_then_rms"           # or "error_and_effort", "priced_error"
     selection_rudder_weight_L_per_deg: float = 0.0   # w of error_and_effort [L per deg]
 
     def __post_init__(self) -> None:

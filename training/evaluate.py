@@ -7,6 +7,10 @@
 
 ``pd_wheelover`` (optional, in ``--controllers``): PD-ILOS passing each waypoint at its
 wheel-over distance, tuned on the validation paths (training/configs/pd_wheelover.yaml).
+``nmpc`` (optional): the NMPC path follower (``kcs_nmpc``). ``preview`` (optional): the
+shipped preview policy (``kcs_drl_agent/models/preview.json``, the best preview-observation
+policy on the validation paths). ``--policy`` takes a file or a shipped name
+(``sac_paper``, ``groups/sac_preview_s1``) for ``ddpg``.
 
 In-process (``kcs_guidance.runner.run_closed_loop``, metrics of ``kcs_guidance.metrics``):
 quadrant_1..quadrant_4 (single waypoints, calm), ellipse and eight, calm and wind (the wind
@@ -52,7 +56,7 @@ from typing import Any, Optional
 import torch
 import yaml
 
-from kcs_drl_agent.controller import DDPGController, default_policy_path
+from kcs_drl_agent.controller import DDPGController, default_policy_path, resolve_policy
 from kcs_drl_agent.policy import PolicyLoadError
 from kcs_guidance.controllers import PDILOSConfig, PDILOSController
 from kcs_guidance.paths import load_scenario
@@ -66,6 +70,8 @@ CASES = ([(f"quadrant_{q}", "calm", f"quadrant_{q}") for q in (1, 2, 3, 4)]
          + [(p, w, f"{p}_{w}") for p in ("ellipse", "eight") for w in ("calm", "wind")])
 METRIC_KEYS = ("completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
                "rudder_rate_rms_deg_s", "time_s")
+#: the shipped name of the preview controller's policy (training/ship_policy.py --as preview)
+PREVIEW_POLICY = "preview"
 RANDOM_EPISODES_SEED = 777
 TEST_PATHS_SEED = 4242           # held out: validation paths use ValidationConfig.seed
 
@@ -90,6 +96,18 @@ def named_pd(cfg: PDILOSConfig, name: str):
     return make
 
 
+def _policy_factory(path: Optional[Path], name: str):
+    """A factory of fresh controllers of the policy file ``path`` (None: the default one),
+    each named ``name`` in the cases."""
+    proto = DDPGController.from_file(path)
+
+    def make():
+        c = DDPGController(proto.actor, proto.spec, proto.metadata)
+        c.name = name
+        return c
+    return make
+
+
 def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[str],
                    rich_policy: Optional[str] = None):
     """name -> zero-argument factory of a fresh controller."""
@@ -104,8 +122,9 @@ def make_factories(policy: Optional[str], pd_tuned: Optional[str], names: list[s
         from kcs_nmpc.nmpc import NMPCController   # casadi loads only when it is asked for
         out["nmpc"] = NMPCController
     if "ddpg" in names:
-        proto = DDPGController.from_file(policy)
-        out["ddpg"] = lambda: DDPGController(proto.actor, proto.spec, proto.metadata)
+        out["ddpg"] = _policy_factory(resolve_policy(policy) if policy else None, "ddpg")
+    if "preview" in names:
+        out["preview"] = _policy_factory(resolve_policy(PREVIEW_POLICY), "preview")
     if "ddpg_rich" in names:
         if rich_policy is None:  # no such policy is shipped: the user names the file
             raise ValueError("controller 'ddpg_rich' needs --rich-policy FILE (a policy .json)")

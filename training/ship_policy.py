@@ -32,6 +32,8 @@ import sys
 from pathlib import Path
 from typing import Any, Optional
 
+import yaml
+
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import PolicyLoadError, load_policy
 from training.config import ConfigError, TrainConfig, config_from_dict
@@ -92,9 +94,61 @@ def ship(src_json: Path, name: str, extra: Optional[dict] = None,
     return dst
 
 
-def _source(run: Path, which: str) -> Path:
-    return (run / f"policy_{which}.json") if which in ("best", "final") \
-        else Path(which).with_suffix(".json")
+def candidates(run: Path) -> list[tuple[Path, dict[str, Any]]]:
+    """(policy file, its validation figures) of every validated policy of a run folder: a
+    trainer's ``snapshots/step_<n>`` with its ``log.csv`` row, an imitation's
+    ``policy_round<i>`` with its ``summary.json`` round. Keys as :func:`selection_key`'s."""
+    out = []
+    summary = json.loads((run / "summary.json").read_text()) \
+        if (run / "summary.json").is_file() else {}
+    for r in summary.get("rounds", []):
+        p = run / f"policy_round{r['round']}.json"
+        if p.is_file():
+            out.append((p, dict(r["validation"])))
+    for row in log_summary(run).get("validations", []):
+        p = run / "snapshots" / f"step_{int(row['env_steps']):08d}.json"
+        if p.is_file():
+            out.append((p, {"success_rate": row["val_success"], "n_completed": 0,
+                            "rms_cte_L": row["val_rms_cte_L"],
+                            "mean_abs_rudder_deg": row["val_mean_abs_rudder_deg"]}))
+    return out
+
+
+def select(run: Path, rule_config: Optional[Path] = None) -> tuple[Path, dict[str, Any]]:
+    """The policy of ``run`` that the selection rule of ``rule_config``'s ``validation``
+    section (default the run's own ``config.yaml``) ranks first among those that qualify
+    (MDP success >= ``min_success``), from the figures the run recorded; and what was done.
+    The rule can change after a run (a better rule, fixed before any held-out run) without
+    training again. ValueError when no candidate qualifies."""
+    from training.config import load_config
+    from training.evaluation.validation import selection_key
+    src = rule_config or run / "config.yaml"
+    if rule_config:
+        v = load_config(src).validation
+    else:
+        own = yaml.safe_load(src.read_text()) if src.is_file() else None
+        if not isinstance(own, dict) or "validation" not in own:
+            raise ValueError(f"{src}: no validation section to rank by; name the training "
+                             "config with --rule-config")
+        v = validation_config({"config": own}).validation
+    found = candidates(run)
+    ok = [(p, f) for p, f in found if f["success_rate"] >= v.min_success]
+    if not ok:
+        raise ValueError(f"{run}: none of {len(found)} validated policies reaches "
+                         f"min_success {v.min_success}")
+    key = (lambda pf: selection_key(pf[1], v.selection_rule,
+                                    v.selection_rudder_weight_L_per_deg))
+    best, figures = min(ok, key=key)
+    return best, {"rule": v.selection_rule, "rule_config": str(src), "candidates": len(found),
+                  "qualified": len(ok), "selected": best.stem, "figures": figures}
+
+
+def _source(run: Path, which: str, rule_config: Optional[Path]
+            ) -> tuple[Path, Optional[dict[str, Any]]]:
+    if which == "selected":
+        return select(run, rule_config)
+    return ((run / f"policy_{which}.json") if which in ("best", "final")
+            else Path(which).with_suffix(".json")), None
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -102,7 +156,12 @@ def main(argv: Optional[list[str]] = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run-dir", required=True, nargs="+",
                     help="the run folder (several only with --group)")
-    ap.add_argument("--which", default="best", help="best | final | a snapshot file stem")
+    ap.add_argument("--which", default="best",
+                    help="best | final | selected (ranked again from the run's recorded "
+                         "validations under --rule-config's rule) | a snapshot file stem")
+    ap.add_argument("--rule-config", default=None,
+                    help="with --which selected: the training config whose validation "
+                         "section ranks (default the run's own config.yaml)")
     ap.add_argument("--name", default="ddpg_paper")
     ap.add_argument("--group", action="store_true",
                     help="ship into models/groups/ under each run folder's name")
@@ -114,7 +173,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     try:
         for run in (Path(r).resolve() for r in args.run_dir):
             name, dest = (run.name, GROUPS) if args.group else (args.name, MODELS)
-            print(ship(_source(run, args.which), name, dest_dir=dest))
+            src, selection = _source(run, args.which,
+                                     Path(args.rule_config) if args.rule_config else None)
+            extra = {"selection": selection} if selection else None
+            print(ship(src, name, extra=extra, dest_dir=dest))
     except (PolicyLoadError, ConfigError, OSError, ValueError) as exc:
         print(f"ship_policy: {exc}", file=sys.stderr)
         return 2

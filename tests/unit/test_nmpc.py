@@ -150,7 +150,7 @@ def test_compiled_linearisation_equals_the_virtual_machine():
     vm = linearisation_function(NMPCConfig(compiled=False))
     x0 = np.array([0.9, 0.05, -0.02, 1.0, 2.0, 0.3, 0.1])
     u = np.linspace(-0.4, 0.5, NMPCConfig().horizon_steps)
-    for a, b in zip(compiled(x0, u), vm(x0, u)):
+    for a, b in zip(compiled(x0, u, 1.6), vm(x0, u, 1.6)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-13)
 
 
@@ -177,3 +177,24 @@ def test_a_per_position_window_keeps_a_point_off_a_later_leg_that_passes_near():
     assert whole.s_L[0] > 10.4 and abs(whole.error_L[0]) == pytest.approx(0.1)
     own = path.project(p, 0.0, np.array([6.0]))
     assert own.s_L[0] == pytest.approx(5.0) and abs(own.error_L[0]) == pytest.approx(0.3)
+
+
+def _sea_line(name: str) -> Scenario:
+    """A straight 40 L line north in the named sea state, from on the line."""
+    from kcs_sim.sea import sea_state
+    return Scenario(name="line_sea", waypoints_L=np.array([[40.0, 0.0]]), sea=sea_state(name))
+
+
+@pytest.mark.slow
+def test_the_estimator_finds_a_uniform_current_and_the_slow_propeller_and_the_calm_is_calm():
+    from kcs_sim.constants import U_DES_MPS
+    cur = run_closed_loop(_sea_line("calm_c10"), est := NMPCController())   # 1 m/s to west
+    np.testing.assert_allclose(est.disturbance.drift_nd, [0.0, -1.0 / U_DES_MPS], atol=2e-3)
+    off = run_closed_loop(_sea_line("calm_c10"), NMPCController(estimate_disturbance=False))
+    late = cur.time_nd >= 25.0
+    assert np.abs(cur.states_nd[late, Y]).mean() < 0.5 * np.abs(off.states_nd[late, Y]).mean()
+    run_closed_loop(_sea_line("calm_slow"), slow := NMPCController())         # 0.8 rev/s
+    assert slow.disturbance.propeller_rps == pytest.approx(0.8, rel=0.02)
+    run_closed_loop(_line(0.3), calm := NMPCController())
+    assert np.all(calm.disturbance.drift_nd == 0.0) and calm.disturbance.updates > 50
+    assert calm.disturbance.propeller_rps == NMPCController().disturbance.propeller_rps

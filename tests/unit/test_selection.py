@@ -34,3 +34,10 @@ def test_unknown_rule_or_bad_weight_is_refused_naming_the_field():
         config_from_dict({"validation": {"selection_rule": "best"}}, "f.yaml")
     with pytest.raises(ConfigError, match="selection_rudder_weight_L_per_deg"):
         config_from_dict({"validation": {"selection_rudder_weight_L_per_deg": -1}}, "f.yaml")
+
+
+def test_priced_error_ignores_the_completion_count():
+    v = ValidationConfig(selection_rule="priced_error", selection_rudder_weight_L_per_deg=0.02)
+    # one path done by the 0.5 L rule does not outrank 0.28 against 0.90
+    assert is_better_snapshot(_res(0, 0.20, 4.0), _res(1, 0.70, 10.0), v)
+    assert selection_key(_res(1, 0.2, 4.0), "priced_error", 0.02) == pytest.approx((0.0, 0.28))

@@ -68,3 +68,35 @@ def test_the_benchmarks_learned_groups_are_shipped_and_self_describing():
             meta = json.loads(p.read_text())
             assert all(k in meta for k in _SELF_DESCRIBING if k != "numerics"), p.name
             assert p.stem == f"{meta['config']['name']}_s{meta['training']['seed']}"
+
+
+def _recorded_run(tiny_run, root, rudder_weight: float):
+    """A run folder with three validated snapshots (copies of one policy) and their rows."""
+    import yaml
+    run = root / f"r{rudder_weight}"
+    (run / "snapshots").mkdir(parents=True)
+    rows = [(100, 0.9, 0.50, 10.0), (200, 0.9, 0.40, 12.0), (300, 0.2, 0.10, 5.0)]
+    for step, *_ in rows:
+        for ext in (".json", ".safetensors"):
+            (run / "snapshots" / f"step_{step:08d}{ext}").write_bytes(
+                (tiny_run / f"policy_final{ext}").read_bytes())
+    lines = ["env_steps,val_success,val_all_completed,val_rms_cte_L,val_mean_abs_rudder_deg"]
+    lines += [f"{s},{ok},0,{rms},{rud}" for s, ok, rms, rud in rows]
+    (run / "log.csv").write_text("\n".join(lines) + "\n")
+    (run / "config.yaml").write_text(yaml.safe_dump({"validation": {
+        "min_success": 0.5, "selection_rule": "priced_error",
+        "selection_rudder_weight_L_per_deg": rudder_weight}}))
+    return run
+
+
+def test_selected_ranks_the_recorded_validations_again_under_the_rule(tiny_run, tmp_path):
+    # priced at 0.02 L/deg: 0.50 + 0.20 = 0.70 against 0.40 + 0.24 = 0.64; at 0.1 L/deg
+    # 1.50 against 1.60; step 300 has the least error but fails min_success
+    for weight, want in ((0.02, "step_00000200"), (0.1, "step_00000100")):
+        path, done = ship_policy.select(_recorded_run(tiny_run, tmp_path, weight))
+        assert path.stem == want and done["selected"] == want
+        assert done["rule"] == "priced_error" and (done["candidates"], done["qualified"]) == (3, 2)
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    with pytest.raises(ValueError, match="--rule-config"):
+        ship_policy.select(bare)

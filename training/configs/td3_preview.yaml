@@ -80,7 +80,9 @@ validation:                     # selection on seeded random paths, never the he
   min_success: 0.5              # share of training-distribution episodes that reach the end:
                                 # the NMPC expert reaches 0.61 on 64 of them (its model is calm
                                 # water; these seas hold currents to 1.2 m/s at 0.7 rev/s)
-  selection_rule: error_and_effort
+  selection_rule: priced_error   # RMS + 0.02 L/deg x |rudder|, no 0.5 L completion count: no
+                                # feasible turn passes a 150 deg corner within 0.5 L, so that
+                                # count (0 or 1 of 8) was noise that outranked the error
   selection_rudder_weight_L_per_deg: 0.02
 controller:
   switch_radius_L: 1.0          # the manager only says when the path is finished

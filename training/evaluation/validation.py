@@ -68,7 +68,7 @@ def run_paths(make_controller: Callable[[], Any], scenarios: Sequence[Scenario],
     }
 
 
-SELECTION_RULES: tuple[str, ...] = ("paths_then_rms", "error_and_effort")
+SELECTION_RULES: tuple[str, ...] = ("paths_then_rms", "error_and_effort", "priced_error")
 
 
 def check_selection(rule: str, rudder_weight_L_per_deg: float) -> None:
@@ -87,13 +87,16 @@ def selection_key(res: dict[str, Any], rule: str = "paths_then_rms",
     ``paths_then_rms`` (today's rule): (-paths completed, mean RMS cte [L]).
     ``error_and_effort``: (-paths completed, mean RMS cte [L] + w * mean |rudder| [deg]) with
     w = ``rudder_weight_L_per_deg`` [L/deg]: rudder effort priced in path error.
+    ``priced_error``: (0, that same sum): no completion count, for validation paths with
+    corners so sharp (150 deg) that no feasible turn passes each waypoint within 0.5 L, where
+    the count is noise that would outrank the error.
     ``res``: a ``run_paths``-style dict (n_completed, rms_cte_L, mean_abs_rudder_deg).
     """
     check_selection(rule, rudder_weight_L_per_deg)
     cost = float(res["rms_cte_L"])
-    if rule == "error_and_effort":
+    if rule in ("error_and_effort", "priced_error"):
         cost += rudder_weight_L_per_deg * float(res["mean_abs_rudder_deg"])
-    return (-float(res["n_completed"]), cost)
+    return (0.0 if rule == "priced_error" else -float(res["n_completed"]), cost)
 
 
 def is_better_snapshot(res: dict[str, Any], best: Optional[dict[str, Any]], vcfg) -> bool:

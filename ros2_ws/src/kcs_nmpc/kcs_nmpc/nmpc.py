@@ -5,8 +5,19 @@ saturations included) in calm water, discretised exactly as the simulator steps 
 intervals of ``step_nd`` [L/U_des], each ``substeps`` classic RK4 sub-steps with the rudder
 command held (the runner's ``step_nd(..., dt_nd=0.3, substeps=3)``). The disturbance (wind,
 current, propeller revolutions) is not part of the ``Controller`` protocol, so the internal
-model is calm water at the design revolutions; the feedback from the measured state at each
-decision absorbs the difference.
+model starts as calm water at the design revolutions; with ``estimate_disturbance`` (the
+default) it learns two of them from its own one-step prediction errors (offset-free MPC,
+Pannocchia and Rawlings 2003, in its simplest form):
+
+    drift  d <- d + a ((p_meas - p_pred) / dt - d)                      [U_des, NED]
+    revs   n <- n + a (u_meas - u_pred) / (du_pred / dn),  clipped to [0.3, 1.2] n_design
+
+with a = dt / ``estimator_time_constant_nd``, p_pred and u_pred the model's step from the
+last decision's state and command (at revolutions n, no drift). A uniform current is exactly a
+drift of the positions (the model is written in velocities through the water: the hull sees
+calm water), so the prediction adds d t_k to every predicted position; n enters the model as
+the propeller revolutions. Wind is not estimated: its force shows in u, v, r, which every
+decision measures anew, and the estimates absorb what part of it they can.
 
 Decision variables: the rudder commands U = (delta_c_0 .. delta_c_{N-1}) [rad]; the states
 are eliminated (single shooting, condensed). Cost (per decision, t_k = k step_nd):
@@ -46,7 +57,7 @@ from kcs_guidance.waypoints import (DEFAULT_FINAL_RADIUS_L, DEFAULT_SWITCH_RADIU
                                     WaypointManager, path_geometry, course_over_ground_rad)
 from kcs_nmpc.codegen import compiled_function
 from kcs_nmpc.contour import ContourPath
-from kcs_sim.constants import RUDDER_LIMIT_RAD, RUDDER_RATE_MAX_ND
+from kcs_sim.constants import PROP_REV_S, RUDDER_LIMIT_RAD, RUDDER_RATE_MAX_ND
 from kcs_sim.model import MAX_SUBSTEP_ND
 from kcs_sim.model_casadi import rk4_expr
 
@@ -76,7 +87,13 @@ class NMPCConfig:
     ``preview_L`` ahead of the ship's progress [L], each stage's window ending
     ``progress_margin_L`` past the distance its prediction has sailed; ``switch_radius_L`` /
     ``final_radius_L`` the circles of acceptance of the waypoint manager that says when the path is finished
-    (PD-ILOS's defaults; see ``NMPCController.finished``).
+    (PD-ILOS's defaults; see ``NMPCController.finished``). Disturbance: ``estimate_disturbance``
+    (the drift and revolutions of the module doc), ``estimator_time_constant_nd`` their filter's
+    time constant [L/U_des]: of 3, 6 and 12, 3 gave the lowest mean RMS error over the
+    ``sac_preview.yaml`` validation paths in calm, the scenario wind, ``calm_c10``,
+    ``calm_slow``, ``bft6``, ``bft6_c10`` and ``bft8_c10`` (it halves the error in a 1 m/s
+    current; in the scenario wind it is worse on 2 of the 8 paths, whose sharp corners
+    branch on perturbations as small as 1e-3 U_des).
     """
 
     horizon_steps: int = 40
@@ -97,13 +114,16 @@ class NMPCConfig:
     progress_margin_L: float = 1.5
     switch_radius_L: float = DEFAULT_SWITCH_RADIUS_L
     final_radius_L: float = DEFAULT_FINAL_RADIUS_L
+    estimate_disturbance: bool = True
+    estimator_time_constant_nd: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("horizon_steps", "substeps", "sqp_iterations", "cold_start_iterations"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-        for name in ("step_nd", "rudder_limit_rad", "rudder_rate_limit_nd", "preview_L"):
+        for name in ("step_nd", "rudder_limit_rad", "rudder_rate_limit_nd", "preview_L",
+                     "estimator_time_constant_nd"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
@@ -131,8 +151,9 @@ class NMPCConfig:
 
 
 def linearisation_function(cfg: NMPCConfig) -> ca.Function:
-    """``lin(x0 (7,), U (1, N)) -> (X (7, N), Sx, Sy, Spsi (N, N))``: the single-shooting
-    rollout x_{k+1} = F(x_k, u_k) from x_0 = x0, and the sensitivities of the predicted
+    """``lin(x0 (7,), U (1, N), n_rps) -> (X (7, N), Sx, Sy, Spsi (N, N))``: the
+    single-shooting rollout x_{k+1} = F(x_k, u_k; n) from x_0 = x0 at propeller revolutions
+    n [rev/s], and the sensitivities of the predicted
     north, east positions and heading, row k = d(x_{k+1}) / dU, condensed in the same call
     by S_{k+1} = A_k S_k + B_k e_k^T (A_k = dF/dx, B_k = dF/du at (x_k, u_k)). Compiled
     with gcc when ``cfg.compiled``; built once per process for each horizon and step."""
@@ -143,14 +164,16 @@ def linearisation_function(cfg: NMPCConfig) -> ca.Function:
 def _linearisation(n: int, step_nd: float, substeps: int, compiled: bool) -> ca.Function:
     x = ca.SX.sym("x", STATE_SIZE)
     u = ca.SX.sym("u")
-    x_next = rk4_expr(x, u, step_nd, substeps)
-    step = ca.Function("kcs_nmpc_step", [x, u], [x_next])
-    stage = ca.Function("kcs_nmpc_stage", [x, u],
+    rps = ca.SX.sym("n_rps")
+    x_next = rk4_expr(x, u, step_nd, substeps, propeller_rps=rps)
+    step = ca.Function("kcs_nmpc_step", [x, u, rps], [x_next])
+    stage = ca.Function("kcs_nmpc_stage", [x, u, rps],
                         [ca.jacobian(x_next, x), ca.jacobian(x_next, u)])
     x0 = ca.MX.sym("x0", STATE_SIZE)
     us = ca.MX.sym("U", 1, n)
-    xs = step.mapaccum("kcs_nmpc_rollout", n)(x0, us)
-    a, b = stage.map(n)(ca.horzcat(x0, xs[:, :-1]), us)
+    n_rps = ca.MX.sym("n_rps")
+    xs = step.mapaccum("kcs_nmpc_rollout", n)(x0, us, ca.repmat(n_rps, 1, n))
+    a, b = stage.map(n)(ca.horzcat(x0, xs[:, :-1]), us, ca.repmat(n_rps, 1, n))
     unit = ca.DM.eye(n)
     sens = ca.mtimes(b[:, 0], unit[0, :])
     rows = [sens[[X, Y, PSI], :]]
@@ -159,10 +182,82 @@ def _linearisation(n: int, step_nd: float, substeps: int, compiled: bool) -> ca.
             + ca.mtimes(b[:, k], unit[k, :])
         rows.append(sens[[X, Y, PSI], :])
     stacked = ca.vertcat(*rows)                               # (3N, N), rows x, y, psi
-    lin = ca.Function(f"kcs_nmpc_lin_n{n}", [x0, us],
+    lin = ca.Function(f"kcs_nmpc_lin_n{n}", [x0, us, n_rps],
                       [xs, stacked[0::3, :], stacked[1::3, :], stacked[2::3, :]],
-                      ["x0", "U"], ["X", "Sx", "Sy", "Spsi"])
+                      ["x0", "U", "n_rps"], ["X", "Sx", "Sy", "Spsi"])
     return compiled_function(lin) if compiled else lin
+
+
+@functools.lru_cache(maxsize=8)
+def one_step_function(step_nd: float, substeps: int, compiled: bool) -> ca.Function:
+    """``f(x (7,), u, n_rps) -> (x_next (7,), d x_next / d n_rps (7,))``: the model's step
+    over ``step_nd`` (the estimator's prediction), compiled as the linearisation is."""
+    x = ca.SX.sym("x", STATE_SIZE)
+    u = ca.SX.sym("u")
+    rps = ca.SX.sym("n_rps")
+    x_next = rk4_expr(x, u, step_nd, substeps, propeller_rps=rps)
+    fn = ca.Function("kcs_nmpc_one_step", [x, u, rps], [x_next, ca.jacobian(x_next, rps)])
+    return compiled_function(fn) if compiled else fn
+
+
+@dataclass
+class DisturbanceEstimate:
+    """The NMPC's estimate: ``drift_nd`` (north, east) [U_des] and ``propeller_rps`` [rev/s]
+    (module doc); ``updates`` counts the steps that fed it."""
+
+    drift_nd: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    propeller_rps: float = PROP_REV_S
+    updates: int = 0
+
+
+class DisturbanceEstimator:
+    """The drift and revolutions filter of the module doc, fed by one step at a time."""
+
+    #: one-step residuals smaller than this [L, U_des] are round-off, not a disturbance
+    ROUND_OFF = 1e-9
+    #: the revolutions are kept within these fractions of the design value
+    RPS_RANGE = (0.3, 1.2)
+
+    def __init__(self, cfg: NMPCConfig) -> None:
+        self.cfg = cfg
+        self.step = one_step_function(cfg.step_nd, cfg.substeps, cfg.compiled)
+        self.estimate = DisturbanceEstimate()
+        self._last: Optional[Tuple[np.ndarray, float]] = None
+
+    def reset(self) -> None:
+        """Forget the last step (a new path); the estimate itself is kept: the sea is."""
+        self._last = None
+
+    def observe(self, s: np.ndarray, held_command_rad: float) -> None:
+        """Update from the state ``s`` reached from the last decision's state with the
+        command ``held_command_rad`` held (module doc). Only a step of the model's own length
+        is used (another hold time has no prediction)."""
+        if self._last is None:
+            return
+        x_prev, dt_prev = self._last
+        cmd = float(held_command_rad)
+        self._last = None
+        if abs(dt_prev - self.cfg.step_nd) > 1e-9:
+            return
+        est = self.estimate
+        x_next, d_rps = (v.full().reshape(-1) for v in self.step(x_prev, cmd,
+                                                                 est.propeller_rps))
+        if not (np.isfinite(x_next).all() and np.isfinite(d_rps).all()):
+            return
+        gain = min(1.0, dt_prev / self.cfg.estimator_time_constant_nd)
+        # below the two implementations' round-off (1e-15 apart) a residual is no disturbance
+        res = np.where(np.abs(s - x_next) < self.ROUND_OFF, 0.0, s - x_next)
+        drift = res[[X, Y]] / dt_prev
+        est.drift_nd = est.drift_nd + gain * (drift - est.drift_nd)
+        if abs(d_rps[U]) > 1e-6:
+            lo, hi = (f * PROP_REV_S for f in self.RPS_RANGE)
+            est.propeller_rps = float(np.clip(
+                est.propeller_rps + gain * res[U] / d_rps[U], lo, hi))
+        est.updates += 1
+
+    def decided(self, s: np.ndarray, dt_nd: float) -> None:
+        """Remember the state of a decision whose command is held for ``dt_nd``."""
+        self._last = (np.array(s, dtype=float), float(dt_nd))
 
 
 @dataclass
@@ -225,12 +320,18 @@ class RTISolver:
         self.last_prediction: Optional[np.ndarray] = None   #: X (7, N) of the last iteration
 
     def iterate(self, x0: np.ndarray, u_plan: np.ndarray, previous_rad: float,
-                path: ContourPath, s_lo_L: float, s_hi_L: float) -> np.ndarray:
-        """One Gauss-Newton SQP step from ``u_plan`` (N,); the new plan (N,) or SolveError."""
-        xs, sx, sy, spsi = (v.full() for v in self.lin(x0, u_plan))
+                path: ContourPath, s_lo_L: float, s_hi_L: float,
+                disturbance: Optional[DisturbanceEstimate] = None) -> np.ndarray:
+        """One Gauss-Newton SQP step from ``u_plan`` (N,); the new plan (N,) or SolveError.
+        ``disturbance``: the estimated drift (added to the predicted positions) and
+        revolutions (of the model); None = calm water at the design revolutions."""
+        dist = disturbance if disturbance is not None else DisturbanceEstimate()
+        xs, sx, sy, spsi = (v.full() for v in self.lin(x0, u_plan, dist.propeller_rps))
         if not (np.isfinite(xs).all() and np.isfinite(sx).all() and np.isfinite(sy).all()
                 and np.isfinite(spsi).all()):
             raise SolveError("the prediction left the model's domain (non-finite rollout)")
+        t_k = self.cfg.step_nd * np.arange(1, self.cfg.horizon_steps + 1)
+        xs[[X, Y]] += dist.drift_nd[:, None] * t_k[None, :]
         self.last_prediction = xs
         proj = path.project(xs[X:Y + 1].T, s_lo_L, self._stage_bounds(x0, xs, s_lo_L, s_hi_L))
         e_jac = proj.normal[:, :1] * sx + proj.normal[:, 1:] * sy
@@ -332,6 +433,7 @@ class NMPCController:
                                                 final_radius_L=cfg.final_radius_L,
                                                 rudder_limit_rad=cfg.rudder_limit_rad))
         self.stats = NMPCStats()
+        self.estimator = DisturbanceEstimator(cfg) if cfg.estimate_disturbance else None
         self.last_reason = ""
         self._forced = 0
         self._path: Optional[ContourPath] = None
@@ -360,6 +462,13 @@ class NMPCController:
         self.s_L = 0.0
         self._progress_finished = False
         self.last_reason = ""
+        if self.estimator is not None:
+            self.estimator.reset()
+
+    @property
+    def disturbance(self) -> Optional[DisturbanceEstimate]:
+        """The current disturbance estimate (None with ``estimate_disturbance`` off)."""
+        return None if self.estimator is None else self.estimator.estimate
 
     @property
     def switch_radius_L(self) -> float:
@@ -411,12 +520,16 @@ class NMPCController:
         s = check_state_nd(state_nd)
         if applied_command_rad is not None:
             self._last_cmd = float(applied_command_rad)
+        if self.estimator is not None:
+            self.estimator.observe(s, self._last_cmd)
         self.last_errors = self.waypoints.update(
             float(s[X]), float(s[Y]), course_over_ground_rad(float(s[PSI]), float(s[U]),
                                                              float(s[V])))
         self._update_progress(s)
         pd_cmd = self.pd.act(s, dt_nd, applied_command_rad=self._last_cmd)
         cmd = self._decide(s, pd_cmd)
+        if self.estimator is not None:
+            self.estimator.decided(s, dt_nd)
         self._plan = shift_plan(self._plan, dt_nd, self.config.step_nd)
         self._last_cmd = cmd
         self.stats.decisions += 1
@@ -434,7 +547,8 @@ class NMPCController:
             plan = self._plan
             for _ in range(cfg.cold_start_iterations if self._cold else cfg.sqp_iterations):
                 plan = self.solver.iterate(s, plan, self._last_cmd, self._path,
-                                           self.s_L - cfg.back_L, self.s_L + cfg.preview_L)
+                                           self.s_L - cfg.back_L, self.s_L + cfg.preview_L,
+                                           self.disturbance)
         except (SolveError, RuntimeError) as exc:
             return self._fallback(str(exc), pd_cmd)
         self._plan, self._plan_age, self._cold = plan, 0, False
@@ -463,4 +577,10 @@ class NMPCController:
 
     def report(self) -> Dict[str, Any]:
         """Counters, decision times and the configuration (JSON-ready)."""
-        return {**self.stats.summary(), "config": self.config.to_dict()}
+        out = {**self.stats.summary(), "config": self.config.to_dict()}
+        if self.estimator is not None:
+            est = self.estimator.estimate
+            out["disturbance_estimate"] = {"drift_nd": est.drift_nd.tolist(),
+                                           "propeller_rps": est.propeller_rps,
+                                           "updates": est.updates}
+        return out
