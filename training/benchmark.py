@@ -302,10 +302,31 @@ def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
     return row
 
 
+#: what the forked workers of ``run_suite(..., jobs > 1)`` read: (entries, conditions, suite)
+_FORKED: Optional[tuple] = None
+
+
+def _condition_rows(i: int) -> list[dict[str, Any]]:
+    """Worker: the rows of condition ``i`` of the suite the parent set before forking."""
+    entries, conditions, suite = _FORKED
+    return run_suite(entries, [conditions[i]], suite)
+
+
 def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
-              suite: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
+              suite: list[tuple[str, Scenario]], jobs: int = 1) -> list[dict[str, Any]]:
     """One row per condition and controller (suite means, see :func:`summarize`; ``wall_s``:
-    the seconds its paths took)."""
+    the seconds its paths took). ``jobs`` > 1: the conditions in that many forked processes
+    (one thread each), the rows in the same order and with the same figures as in one."""
+    if jobs > 1 and len(conditions) > 1:
+        import multiprocessing
+        global _FORKED
+        _FORKED = (entries, conditions, suite)   # the factories are closures: fork, no pickle
+        try:
+            with multiprocessing.get_context("fork").Pool(min(jobs, len(conditions))) as pool:
+                parts = pool.map(_condition_rows, range(len(conditions)), chunksize=1)
+        finally:
+            _FORKED = None
+        return [row for part in parts for row in part]
     kinds = [k for k, _ in suite]
     rows = []
     for cond in conditions:
@@ -583,18 +604,19 @@ def sea_plot(result: dict[str, Any], path: Path) -> bool:
 def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None,
               sea: Optional[list[dict[str, Any]]] = None,
               conditions: Optional[list[dict[str, Any]]] = None,
-              cost_repeats: int = 3) -> dict[str, Any]:
+              cost_repeats: int = 3, jobs: int = 1) -> dict[str, Any]:
     """The benchmark result dict (``benchmark.json``); ``sea``: the sea-state conditions
     (:func:`sea_conditions`; default none) after calm and the scenario wind, or
     ``conditions`` (:func:`conditions_from`) instead of all three. Both protocols' tables and
-    verdicts, the decision costs and the commit of the protocol file."""
+    verdicts, the decision costs (measured in this process, after the suite) and the commit
+    of the protocol file; ``jobs``: see :func:`run_suite`."""
     torch.set_num_threads(1)
     suite = heldout_suite() if suite is None else suite
     if conditions is None:
         conditions = [f() for f in CONDITIONS] + list(sea or [])
     protocol = v2.protocol_commit()
     t0 = time.perf_counter()
-    rows = run_suite(entries, conditions, suite)
+    rows = run_suite(entries, conditions, suite, jobs)
     cost = {"how": COST_HOW, "controllers": cost_table({e.label: e.factory for e in entries},
                                                        cost_repeats)}
     v2_result = {"protocol": protocol, "required_conditions": headline_condition_names(),
@@ -645,7 +667,7 @@ def _parse_learned(items: Sequence[str]) -> dict[str, list[str]]:
     return out
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m training.benchmark", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out-dir", default=str(DEFAULT_OUT))
@@ -668,9 +690,16 @@ def main(argv: Optional[list[str]] = None) -> int:
                     help="controllers by name (default: " + " ".join(DEFAULT_CONTROLLERS)
                     + "): pd, pd_tuned, pd_frontier, ddpg, a training.evaluate name "
                       "(pd_wheelover, nmpc), a learned group's name, or learned (every group)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="run the conditions in this many processes (the figures are the "
+                         "same; the decision costs are measured after, in one)")
     ap.add_argument("--cost-only", action="store_true",
                     help="only measure and print the cost of one decision per controller")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    args = _parser().parse_args(argv)
     if args.from_json:
         try:
             result = json.loads(Path(args.from_json).read_text())
@@ -684,6 +713,8 @@ def main(argv: Optional[list[str]] = None) -> int:
             return 2
         return write_outputs(result, Path(args.out_dir))
     try:
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
         check_heldout()
         conditions = _conditions_of(args)
         frontier = None if args.frontier == "none" else Path(args.frontier)
@@ -698,7 +729,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print("\n".join(v2.cost_markdown(cost)).lstrip("\n"))
         return 0
     _announce_protocol()
-    result = benchmark(entries, conditions=conditions)
+    result = benchmark(entries, conditions=conditions, jobs=args.jobs)
     publish("benchmark", headline(result), command_line("training.benchmark", argv))
     return write_outputs(result, Path(args.out_dir))
 

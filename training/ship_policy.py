@@ -114,14 +114,18 @@ def candidates(run: Path) -> list[tuple[Path, dict[str, Any]]]:
     return out
 
 
-def select(run: Path, rule_config: Optional[Path] = None) -> tuple[Path, dict[str, Any]]:
-    """The policy of ``run`` that the selection rule of ``rule_config``'s ``validation``
-    section (default the run's own ``config.yaml``) ranks first among those that qualify
-    (MDP success >= ``min_success``), from the figures the run recorded; and what was done.
-    The rule can change after a run (a better rule, fixed before any held-out run) without
-    training again. ValueError when no candidate qualifies."""
+def select(run: Path | list[Path], rule_config: Optional[Path] = None
+           ) -> tuple[Path, dict[str, Any]]:
+    """The policy of ``run`` (or of several runs: the best of all) that the selection rule of
+    ``rule_config``'s ``validation`` section (default the first run's own ``config.yaml``)
+    ranks first among those that qualify (MDP success >= ``min_success``), from the figures
+    the runs recorded; and what was done. The rule can change after a run (a better rule,
+    fixed before any held-out run) without training again. ValueError when no candidate
+    qualifies."""
     from training.config import load_config
     from training.evaluation.validation import selection_key
+    runs = [run] if isinstance(run, Path) else list(run)
+    run = runs[0]
     src = rule_config or run / "config.yaml"
     if rule_config:
         v = load_config(src).validation
@@ -131,7 +135,7 @@ def select(run: Path, rule_config: Optional[Path] = None) -> tuple[Path, dict[st
             raise ValueError(f"{src}: no validation section to rank by; name the training "
                              "config with --rule-config")
         v = validation_config({"config": own}).validation
-    found = candidates(run)
+    found = [c for r in runs for c in candidates(r)]
     ok = [(p, f) for p, f in found if f["success_rate"] >= v.min_success]
     if not ok:
         raise ValueError(f"{run}: none of {len(found)} validated policies reaches "
@@ -139,8 +143,10 @@ def select(run: Path, rule_config: Optional[Path] = None) -> tuple[Path, dict[st
     key = (lambda pf: selection_key(pf[1], v.selection_rule,
                                     v.selection_rudder_weight_L_per_deg))
     best, figures = min(ok, key=key)
-    return best, {"rule": v.selection_rule, "rule_config": str(src), "candidates": len(found),
-                  "qualified": len(ok), "selected": best.stem, "figures": figures}
+    return best, {"rule": v.selection_rule, "rule_config": str(src),
+                  "runs": [r.name for r in runs], "candidates": len(found),
+                  "qualified": len(ok), "selected": f"{best.parent.name}/{best.stem}"
+                  if len(runs) > 1 else best.stem, "figures": figures}
 
 
 def _source(run: Path, which: str, rule_config: Optional[Path]
@@ -155,7 +161,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run-dir", required=True, nargs="+",
-                    help="the run folder (several only with --group)")
+                    help="the run folder (several with --group, or with --which selected: "
+                         "the best of all of them)")
     ap.add_argument("--which", default="best",
                     help="best | final | selected (ranked again from the run's recorded "
                          "validations under --rule-config's rule) | a snapshot file stem")
@@ -166,11 +173,16 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--group", action="store_true",
                     help="ship into models/groups/ under each run folder's name")
     args = ap.parse_args(argv)
-    if len(args.run_dir) > 1 and not args.group:
-        print("ship_policy: --run-dir: one run folder (several only with --group)",
-              file=sys.stderr)
+    if len(args.run_dir) > 1 and not args.group and args.which != "selected":
+        print("ship_policy: --run-dir: one run folder (several only with --group, or with "
+              "--which selected: the best of them)", file=sys.stderr)
         return 2
     try:
+        if not args.group and len(args.run_dir) > 1:       # --which selected over all runs
+            src, selection = select([Path(r).resolve() for r in args.run_dir],
+                                    Path(args.rule_config) if args.rule_config else None)
+            print(ship(src, args.name, extra={"selection": selection}, dest_dir=MODELS))
+            return 0
         for run in (Path(r).resolve() for r in args.run_dir):
             name, dest = (run.name, GROUPS) if args.group else (args.name, MODELS)
             src, selection = _source(run, args.which,

@@ -1,5 +1,6 @@
 """The held-out benchmark: its suite is disjoint from training, selection and tuning; the
 verdict and frontier logic; the tune_pd refactor (one search, a pick per budget)."""
+import math
 from pathlib import Path
 
 import numpy as np
@@ -171,3 +172,33 @@ def test_evaluate_scenario_files_bad_file_exits_2_naming_it(tmp_path, capsys):
     bad.write_text("name: x\npath:\n  generator: nope\n")
     assert main(["--scenario-files", str(bad)]) == 2
     assert str(bad) in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_evaluate_scenario_files_runs_every_controller_the_nmpc_and_the_preview_policy(capsys):
+    import json
+
+    from kcs_drl_agent.controller import DDPGController, resolve_policy
+    from kcs_guidance.runner import run_closed_loop
+    from training.evaluate import main
+    names = ["pd", "pd_tuned", "pd_wheelover", "nmpc", "ddpg", "preview"]
+    quadrant = str(ROOT / "ros2_ws" / "src" / "kcs_guidance" / "scenarios" / "quadrant_2.yaml")
+    assert main(["--json", "--controllers", *names, "--policy", "groups/sac_preview_s1",
+                 "--scenario-files", quadrant]) == 0
+    cases = {c["controller"]: c for c in json.loads(capsys.readouterr().out)["cases"]}
+    assert sorted(cases) == sorted(names)
+    assert all(math.isfinite(c["rms_cte_L"]) for c in cases.values())
+    for name, model in (("preview", "preview"), ("ddpg", "groups/sac_preview_s1")):
+        ref = run_closed_loop(quadrant, DDPGController.from_file(resolve_policy(model)))
+        assert cases[name]["rms_cte_L"] == ref.metrics["rms_cte_L"]
+
+
+@pytest.mark.slow
+def test_the_suite_in_two_processes_gives_the_rows_of_one():
+    from training.benchmark import build_entries, conditions_from, run_suite
+    entries = build_entries(None, {}, False, ["pd", "ddpg"])
+    suite = heldout_suite()[:2]
+    conditions = conditions_from(["calm", "bft6_c10"])
+    one, two = (run_suite(entries, conditions, suite, jobs) for jobs in (1, 2))
+    drop = (lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows])
+    assert drop(one) == drop(two) and len(one) == 4

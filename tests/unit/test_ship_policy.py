@@ -100,3 +100,14 @@ def test_selected_ranks_the_recorded_validations_again_under_the_rule(tiny_run, 
     bare.mkdir()
     with pytest.raises(ValueError, match="--rule-config"):
         ship_policy.select(bare)
+
+
+def test_selected_over_several_runs_takes_the_best_of_all(tiny_run, tmp_path, monkeypatch):
+    cheap, dear = _recorded_run(tiny_run, tmp_path, 0.02), _recorded_run(tiny_run, tmp_path, 0.1)
+    path, done = ship_policy.select([dear, cheap])          # ranked by the first run's rule
+    assert path.parent.parent == dear and done["selected"] == f"snapshots/step_00000100"
+    assert done["runs"] == [dear.name, cheap.name] and done["candidates"] == 6
+    monkeypatch.setattr(ship_policy, "MODELS", tmp_path / "models")
+    assert ship_policy.main(["--which", "selected", "--name", "best", "--run-dir", str(dear),
+                             str(cheap)]) == 0
+    assert (tmp_path / "models" / "best.json").is_file()
