@@ -302,31 +302,30 @@ def summarize(res: dict[str, Any], kinds: Sequence[str]) -> dict[str, Any]:
     return row
 
 
-#: what the forked workers of ``run_suite(..., jobs > 1)`` read: (entries, conditions, suite)
-_FORKED: Optional[tuple] = None
+def _condition_rows(job: tuple) -> list[dict[str, Any]]:
+    """Worker: the rows of one condition, its entries built anew from ``build_entries``'s
+    arguments (a factory is a closure: it does not pickle)."""
+    entry_args, cond, suite = job
+    return run_suite(build_entries(*entry_args), [cond], suite)
 
 
-def _condition_rows(i: int) -> list[dict[str, Any]]:
-    """Worker: the rows of condition ``i`` of the suite the parent set before forking."""
-    entries, conditions, suite = _FORKED
-    return run_suite(entries, [conditions[i]], suite)
+def run_suite_in_processes(entry_args: tuple, conditions: list[dict[str, Any]],
+                           suite: list[tuple[str, Scenario]], jobs: int
+                           ) -> list[dict[str, Any]]:
+    """:func:`run_suite` of ``build_entries(*entry_args)`` with the conditions shared out over
+    ``jobs`` fresh (spawned, one-thread) processes: the same rows in the same order. Spawned,
+    not forked: a fork of a process with threads (DDS, a test runner) can hang."""
+    import multiprocessing
+    work = [(entry_args, cond, suite) for cond in conditions]
+    with multiprocessing.get_context("spawn").Pool(min(jobs, len(work))) as pool:
+        parts = pool.map(_condition_rows, work, chunksize=1)
+    return [row for part in parts for row in part]
 
 
 def run_suite(entries: list[Entry], conditions: list[dict[str, Any]],
-              suite: list[tuple[str, Scenario]], jobs: int = 1) -> list[dict[str, Any]]:
+              suite: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
     """One row per condition and controller (suite means, see :func:`summarize`; ``wall_s``:
-    the seconds its paths took). ``jobs`` > 1: the conditions in that many forked processes
-    (one thread each), the rows in the same order and with the same figures as in one."""
-    if jobs > 1 and len(conditions) > 1:
-        import multiprocessing
-        global _FORKED
-        _FORKED = (entries, conditions, suite)   # the factories are closures: fork, no pickle
-        try:
-            with multiprocessing.get_context("fork").Pool(min(jobs, len(conditions))) as pool:
-                parts = pool.map(_condition_rows, range(len(conditions)), chunksize=1)
-        finally:
-            _FORKED = None
-        return [row for part in parts for row in part]
+    the seconds its paths took)."""
     kinds = [k for k, _ in suite]
     rows = []
     for cond in conditions:
@@ -604,21 +603,26 @@ def sea_plot(result: dict[str, Any], path: Path) -> bool:
 def benchmark(entries: list[Entry], suite: Optional[list[tuple[str, Scenario]]] = None,
               sea: Optional[list[dict[str, Any]]] = None,
               conditions: Optional[list[dict[str, Any]]] = None,
-              cost_repeats: int = 3, jobs: int = 1) -> dict[str, Any]:
+              cost_repeats: int = 3, jobs: int = 1,
+              entry_args: Optional[tuple] = None) -> dict[str, Any]:
     """The benchmark result dict (``benchmark.json``); ``sea``: the sea-state conditions
     (:func:`sea_conditions`; default none) after calm and the scenario wind, or
     ``conditions`` (:func:`conditions_from`) instead of all three. Both protocols' tables and
-    verdicts, the decision costs (measured in this process, after the suite) and the commit
-    of the protocol file; ``jobs``: see :func:`run_suite`."""
+    verdicts, the decision costs (measured in this process, before the suite) and the commit
+    of the protocol file. ``jobs`` > 1 with ``entry_args`` (the arguments that built
+    ``entries``): the suite in that many processes (:func:`run_suite_in_processes`)."""
     torch.set_num_threads(1)
     suite = heldout_suite() if suite is None else suite
     if conditions is None:
         conditions = [f() for f in CONDITIONS] + list(sea or [])
     protocol = v2.protocol_commit()
     t0 = time.perf_counter()
-    rows = run_suite(entries, conditions, suite, jobs)
+    # the decision costs first, in this process alone (not after a pool of workers)
     cost = {"how": COST_HOW, "controllers": cost_table({e.label: e.factory for e in entries},
                                                        cost_repeats)}
+    rows = (run_suite_in_processes(entry_args, conditions, suite, jobs)
+            if jobs > 1 and entry_args is not None and len(conditions) > 1
+            else run_suite(entries, conditions, suite))
     v2_result = {"protocol": protocol, "required_conditions": headline_condition_names(),
                  **v2.verdicts(rows, cost["controllers"], headline_condition_names())}
     return {"protocol": protocol, "v2": v2_result, "decision_cost": cost,
@@ -692,7 +696,7 @@ def _parser() -> argparse.ArgumentParser:
                       "(pd_wheelover, nmpc), a learned group's name, or learned (every group)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="run the conditions in this many processes (the figures are the "
-                         "same; the decision costs are measured after, in one)")
+                         "same; the decision costs are measured before, in one)")
     ap.add_argument("--cost-only", action="store_true",
                     help="only measure and print the cost of one decision per controller")
     return ap
@@ -718,8 +722,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         check_heldout()
         conditions = _conditions_of(args)
         frontier = None if args.frontier == "none" else Path(args.frontier)
-        entries = build_entries(frontier, _parse_learned(args.learned), not args.no_discover,
-                                args.controllers)
+        entry_args = (frontier, _parse_learned(args.learned), not args.no_discover,
+                      args.controllers)
+        entries = build_entries(*entry_args)
     except (ValueError, PolicyLoadError, OSError, SystemExit) as exc:
         print(f"benchmark: {exc}", file=sys.stderr)
         return 2
@@ -729,7 +734,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print("\n".join(v2.cost_markdown(cost)).lstrip("\n"))
         return 0
     _announce_protocol()
-    result = benchmark(entries, conditions=conditions, jobs=args.jobs)
+    result = benchmark(entries, conditions=conditions, jobs=args.jobs, entry_args=entry_args)
     publish("benchmark", headline(result), command_line("training.benchmark", argv))
     return write_outputs(result, Path(args.out_dir))
 

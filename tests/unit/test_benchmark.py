@@ -195,10 +195,12 @@ def test_evaluate_scenario_files_runs_every_controller_the_nmpc_and_the_preview_
 
 @pytest.mark.slow
 def test_the_suite_in_two_processes_gives_the_rows_of_one():
-    from training.benchmark import build_entries, conditions_from, run_suite
-    entries = build_entries(None, {}, False, ["pd", "ddpg"])
+    from training.benchmark import (build_entries, conditions_from, run_suite,
+                                    run_suite_in_processes)
+    entry_args = (None, {}, False, ["pd", "ddpg"])
     suite = heldout_suite()[:2]
     conditions = conditions_from(["calm", "bft6_c10"])
-    one, two = (run_suite(entries, conditions, suite, jobs) for jobs in (1, 2))
+    one = run_suite(build_entries(*entry_args), conditions, suite)
+    two = run_suite_in_processes(entry_args, conditions, suite, 2)
     drop = (lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows])
     assert drop(one) == drop(two) and len(one) == 4
