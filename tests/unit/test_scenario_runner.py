@@ -225,3 +225,14 @@ def test_a_swap_the_recording_does_not_show_is_reported_as_not_done(monkeypatch,
             'requested_at_time_s': 110.0, 'at_step': 20, 'from': 'pd', 'to': 'ddpg',
             'not_done': not_done}
         assert len(said) == 1 and 'was not made' in said[0]
+
+
+def test_the_agent_model_is_a_shipped_name_or_a_file_as_the_agent_node_takes_it():
+    from kcs_drl_agent.controller import resolve_policy
+    from kcs_experiments.scenario_runner import check_scenario_for
+    from kcs_guidance.paths import load_scenario
+    sc = load_scenario("ellipse_calm")
+    for model in ("preview", "groups/sac_preview_s0", str(resolve_policy("sac_paper")), None):
+        check_scenario_for(sc, ["ddpg"], model)                     # loads, no error
+    with pytest.raises(ValueError, match="cannot load the agent policy.*no_such_policy"):
+        check_scenario_for(sc, ["ddpg"], "no_such_policy")

@@ -288,11 +288,11 @@ def check_scenario_for(scenario, controllers, agent_model: Optional[str] = None)
             cfg = PDILOSConfig()
             check_acceptance(scenario, cfg.switch_radius_L, cfg.final_radius_L, 'the ILOS node')
         elif name == 'ddpg':
-            from kcs_drl_agent.controller import DDPGController
+            from kcs_drl_agent.controller import DDPGController, resolve_policy
             from kcs_drl_agent.policy import PolicyLoadError
 
-            try:
-                agent = DDPGController.from_file(agent_model)
+            try:   # a shipped name or a file, as the agent node's 'model' takes it
+                agent = DDPGController.from_file(resolve_policy(agent_model or ''))
             except (PolicyLoadError, OSError, ValueError) as exc:
                 raise ValueError(f'cannot load the agent policy: {exc}') from None
             check_acceptance(scenario, agent.switch_radius_L, agent.final_radius_L,
@@ -574,7 +574,9 @@ def main(argv=None) -> int:
                         help='swap the controller at the first step at or past this simulated '
                              'time [s], exactly (the simulator swaps itself there)')
     parser.add_argument('--swap-to', choices=CONTROLLERS, default=None)
-    parser.add_argument('--agent-model', default=None, help='weights file for the DDPG agent')
+    parser.add_argument('--agent-model', default=None,
+                        help="the DDPG agent's policy: a shipped name (ddpg_paper, sac_paper, "
+                             "preview, groups/<name>_s<k>) or a file (default ddpg_paper)")
     parser.add_argument('--namespace', default='',
                         help='run the whole graph in this ROS namespace (e.g. /ship1; default: '
                              'the root), beside other runs in the same domain')
