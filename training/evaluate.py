@@ -70,7 +70,7 @@ CASES = ([(f"quadrant_{q}", "calm", f"quadrant_{q}") for q in (1, 2, 3, 4)]
          + [(p, w, f"{p}_{w}") for p in ("ellipse", "eight") for w in ("calm", "wind")])
 METRIC_KEYS = ("completed", "rms_cte_L", "max_cte_L", "mean_abs_rudder_deg",
                "rudder_rate_rms_deg_s", "time_s")
-#: the shipped name of the preview controller's policy (training/ship_policy.py --as preview)
+#: the shipped name of the preview controller's policy (training.ship_policy --name preview)
 PREVIEW_POLICY = "preview"
 RANDOM_EPISODES_SEED = 777
 TEST_PATHS_SEED = 4242           # held out: validation paths use ValidationConfig.seed

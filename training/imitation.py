@@ -28,7 +28,8 @@ rollouts, then DAgger rounds; the policy file RL fine-tuning starts from (no rcl
    ``dataset.npz``, ``config.yaml``, ``imitation.log``.
 
 Rollout seeds: round i of seed k (``--seed``, else the file's) draws its paths from
-``data.seed + 100 k + i`` and its sea from that plus ``SEA_SEED_OFFSET``; none may be a held-out seed (``training.evaluation.heldout``), checked.
+``data.seed + 100 k + i`` and its sea from that plus ``SEA_SEED_OFFSET``; none may be a
+held-out seed (``training.evaluation.heldout``), checked.
 """
 
 from __future__ import annotations

@@ -32,11 +32,11 @@ import sys
 from pathlib import Path
 from typing import Any, Optional
 
-import yaml
-
+from kcs_common.config_io import read_yaml_file
 from kcs_drl_agent.controller import DDPGController
 from kcs_drl_agent.policy import PolicyLoadError, load_policy
-from training.config import ConfigError, TrainConfig, config_from_dict
+from training.config import (MAX_CONFIG_BYTES, ConfigError, TrainConfig,
+                             config_from_dict)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MODELS = REPO_ROOT / "ros2_ws" / "src" / "kcs_drl_agent" / "models"
@@ -96,21 +96,13 @@ def ship(src_json: Path, name: str, extra: Optional[dict] = None,
 
 def candidates(run: Path) -> list[tuple[Path, dict[str, Any]]]:
     """(policy file, its validation figures) of every validated policy of a run folder: a
-    trainer's ``snapshots/step_<n>`` with its ``log.csv`` row, an imitation's
-    ``policy_round<i>`` with its ``summary.json`` round. Keys as :func:`selection_key`'s."""
+    trainer's ``snapshots/step_<n>``, an imitation's ``policy_round<i>``; the figures are the
+    ones each file's JSON recorded when it was written (``training.validation``)."""
     out = []
-    summary = json.loads((run / "summary.json").read_text()) \
-        if (run / "summary.json").is_file() else {}
-    for r in summary.get("rounds", []):
-        p = run / f"policy_round{r['round']}.json"
-        if p.is_file():
-            out.append((p, dict(r["validation"])))
-    for row in log_summary(run).get("validations", []):
-        p = run / "snapshots" / f"step_{int(row['env_steps']):08d}.json"
-        if p.is_file():
-            out.append((p, {"success_rate": row["val_success"], "n_completed": 0,
-                            "rms_cte_L": row["val_rms_cte_L"],
-                            "mean_abs_rudder_deg": row["val_mean_abs_rudder_deg"]}))
+    for p in sorted(run.glob("snapshots/step_*.json")) + sorted(run.glob("policy_round*.json")):
+        figures = (json.loads(p.read_text()).get("training") or {}).get("validation")
+        if figures:
+            out.append((p, figures))
     return out
 
 
@@ -130,7 +122,7 @@ def select(run: Path | list[Path], rule_config: Optional[Path] = None
     if rule_config:
         v = load_config(src).validation
     else:
-        own = yaml.safe_load(src.read_text()) if src.is_file() else None
+        own = read_yaml_file(src, MAX_CONFIG_BYTES) if src.is_file() else None
         if not isinstance(own, dict) or "validation" not in own:
             raise ValueError(f"{src}: no validation section to rank by; name the training "
                              "config with --rule-config")

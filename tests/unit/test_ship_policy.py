@@ -71,18 +71,19 @@ def test_the_benchmarks_learned_groups_are_shipped_and_self_describing():
 
 
 def _recorded_run(tiny_run, root, rudder_weight: float):
-    """A run folder with three validated snapshots (copies of one policy) and their rows."""
+    """A run folder with three snapshots (copies of one policy), each JSON with its figures."""
     import yaml
     run = root / f"r{rudder_weight}"
     (run / "snapshots").mkdir(parents=True)
     rows = [(100, 0.9, 0.50, 10.0), (200, 0.9, 0.40, 12.0), (300, 0.2, 0.10, 5.0)]
-    for step, *_ in rows:
-        for ext in (".json", ".safetensors"):
-            (run / "snapshots" / f"step_{step:08d}{ext}").write_bytes(
-                (tiny_run / f"policy_final{ext}").read_bytes())
-    lines = ["env_steps,val_success,val_all_completed,val_rms_cte_L,val_mean_abs_rudder_deg"]
-    lines += [f"{s},{ok},0,{rms},{rud}" for s, ok, rms, rud in rows]
-    (run / "log.csv").write_text("\n".join(lines) + "\n")
+    meta = json.loads((tiny_run / "policy_final.json").read_text())
+    for step, ok, rms, rudder in rows:
+        stem = run / "snapshots" / f"step_{step:08d}"
+        stem.with_suffix(".safetensors").write_bytes(
+            (tiny_run / "policy_final.safetensors").read_bytes())
+        meta["training"]["validation"] = {"success_rate": ok, "n_completed": 0,
+                                          "rms_cte_L": rms, "mean_abs_rudder_deg": rudder}
+        stem.with_suffix(".json").write_text(json.dumps(meta))
     (run / "config.yaml").write_text(yaml.safe_dump({"validation": {
         "min_success": 0.5, "selection_rule": "priced_error",
         "selection_rudder_weight_L_per_deg": rudder_weight}}))

@@ -415,7 +415,8 @@ class NMPCController:
 
     ``reset(waypoints_L, state_nd)`` sets the path start (the ship's position) -> waypoints;
     ``act(state_nd, dt_nd)`` returns the rudder command [rad]; ``finished`` is the waypoint
-    manager's (PD-ILOS's rule and radii). A PD-ILOS controller runs alongside on the same
+    manager's (PD-ILOS's rule and radii) or the end by progress (``end_reached``);
+    ``disturbance`` its current estimate of the drift and revolutions. A PD-ILOS controller runs alongside on the same
     states (it is the last fallback, and needs its own integral state up to date).
     ``force_failures(n)`` makes the next n decisions fail as if the solver had (for tests).
     """
